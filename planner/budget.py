@@ -1,0 +1,41 @@
+"""Cooperative planning time budgets.
+
+Searches call :meth:`Budget.check` in their loops; when the budget has run out it raises
+:class:`~planner.errors.BudgetExceeded`, so a planner never hangs and never needs a thread to be
+killed.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .errors import BudgetExceeded
+
+__all__ = ["Budget"]
+
+
+class Budget:
+    """A deadline ``seconds`` from now (``None``: no limit).
+
+    ``check`` reads the clock only every ``stride`` calls, so it is cheap in inner loops.
+    """
+
+    __slots__ = ("deadline", "seconds", "_count", "_stride")
+
+    def __init__(self, seconds: float | None, *, stride: int = 64) -> None:
+        self.seconds = seconds
+        self.deadline = None if seconds is None else time.perf_counter() + seconds
+        self._count = 0
+        self._stride = stride
+
+    def check(self) -> None:
+        """Raise :class:`BudgetExceeded` if the deadline has passed."""
+        if self.deadline is None:
+            return
+        self._count += 1
+        if self._count % self._stride == 0 or self._stride == 1:
+            if time.perf_counter() > self.deadline:
+                raise BudgetExceeded(f"planning exceeded its time budget of {self.seconds:g} s")
+
+    def expired(self) -> bool:
+        return self.deadline is not None and time.perf_counter() > self.deadline

@@ -1,0 +1,273 @@
+"""Immutable value types of the planner: robot, workspace, shapes, obstacles, environment, plan.
+
+All coordinates are metres, times seconds, speeds m/s. Arrays are float64 and read-only; polygons
+are stored counter-clockwise. Shapes are given where they are at time 0; a moving obstacle carries a
+:class:`~planner.motion.Trajectory` of translations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+from .geometry import (
+    Array,
+    as_points,
+    ensure_ccw,
+    point_in_polygon,
+    point_segment_distance,
+    polygon_centroid,
+    signed_area,
+)
+from .motion import Trajectory
+
+__all__ = [
+    "Point",
+    "Robot",
+    "Workspace",
+    "Circle",
+    "Polygon",
+    "Shape",
+    "Obstacle",
+    "Environment",
+    "Segment",
+    "Wait",
+    "Alternative",
+    "Plan",
+    "rectangle",
+    "polygon",
+]
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Robot:
+    """A disc robot of ``radius`` that keeps ``clearance`` extra distance and moves at ``speed``."""
+
+    radius: float
+    clearance: float
+    speed: float
+
+    @property
+    def safety(self) -> float:
+        """The distance its centre must keep from every obstacle: ``radius + clearance``."""
+        return self.radius + self.clearance
+
+
+@dataclass(frozen=True, slots=True)
+class Workspace:
+    """Axis-aligned box that bounds the robot's centre."""
+
+    min_x: float
+    min_y: float
+    max_x: float
+    max_y: float
+
+    def contains(self, p: Array | Point, tol: float = 0.0) -> bool:
+        """Is ``p`` inside (within ``tol``)?"""
+        x, y = float(p[0]), float(p[1])
+        return (
+            self.min_x - tol <= x <= self.max_x + tol and self.min_y - tol <= y <= self.max_y + tol
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Circle:
+    """A disc of ``radius`` around ``center``."""
+
+    center: Array
+    radius: float
+    kind: str = "circle"
+
+    @property
+    def centroid(self) -> Array:
+        return self.center
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        cx, cy = float(self.center[0]), float(self.center[1])
+        r = self.radius
+        return (cx - r, cy - r, cx + r, cy + r)
+
+    def distance(self, p: Array) -> Array:
+        """Distance from points ``p`` ``(..., 2)`` to the disc (0 inside)."""
+        return np.asarray(np.maximum(np.hypot(*(np.asarray(p) - self.center).T).T - self.radius, 0.0))
+
+
+@dataclass(frozen=True, slots=True)
+class Polygon:
+    """A simple polygon, counter-clockwise, not closed. ``kind`` is ``"rectangle"`` or ``"polygon"``."""
+
+    vertices: Array
+    kind: str = "polygon"
+
+    @property
+    def centroid(self) -> Array:
+        return polygon_centroid(self.vertices)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        lo = self.vertices.min(axis=0)
+        hi = self.vertices.max(axis=0)
+        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+    @property
+    def area(self) -> float:
+        return signed_area(self.vertices)
+
+    def distance(self, p: Array) -> Array:
+        """Distance from points ``p`` ``(..., 2)`` to the polygon (0 inside)."""
+        p = np.asarray(p, dtype=np.float64)
+        a = self.vertices
+        b = np.roll(a, -1, axis=0)
+        d = point_segment_distance(p[..., None, :], a, b).min(axis=-1)
+        return np.asarray(np.where(point_in_polygon(p, a), 0.0, d))
+
+
+Shape = Union[Circle, Polygon]
+
+
+def rectangle(min_corner: Point, max_corner: Point) -> Polygon:
+    """An axis-aligned rectangle as a counter-clockwise :class:`Polygon`."""
+    (x0, y0), (x1, y1) = min_corner, max_corner
+    return Polygon(as_points([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), kind="rectangle")
+
+
+def polygon(points: Array | list[list[float]]) -> Polygon:
+    """A :class:`Polygon` from points in either orientation."""
+    return Polygon(ensure_ccw(as_points(points)))
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    """An obstacle: its ``shape`` at time 0 and, if it moves, its ``trajectory`` of translations."""
+
+    id: str
+    shape: Shape
+    trajectory: Trajectory | None = None
+
+    @property
+    def is_moving(self) -> bool:
+        return self.trajectory is not None
+
+    def shape_at(self, t: float) -> Shape:
+        """The shape where it is at time ``t``."""
+        if self.trajectory is None:
+            return self.shape
+        off = self.trajectory.offset_at(t)
+        if isinstance(self.shape, Circle):
+            return Circle(as_points(self.shape.center + off)[0], self.shape.radius)
+        return Polygon(as_points(self.shape.vertices + off), kind=self.shape.kind)
+
+
+@dataclass(frozen=True, slots=True)
+class Environment:
+    """One planning problem: robot, start, goal, obstacles, optional workspace."""
+
+    robot: Robot
+    start: Point
+    goal: Point
+    obstacles: tuple[Obstacle, ...] = ()
+    workspace: Workspace | None = None
+
+    @property
+    def static_obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(o for o in self.obstacles if not o.is_moving)
+
+    @property
+    def moving_obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(o for o in self.obstacles if o.is_moving)
+
+    @property
+    def extent(self) -> float:
+        """Largest absolute coordinate in the scene (for :func:`planner.geometry.tolerance`)."""
+        values = [abs(self.start[0]), abs(self.start[1]), abs(self.goal[0]), abs(self.goal[1])]
+        if self.workspace is not None:
+            w = self.workspace
+            values += [abs(w.min_x), abs(w.min_y), abs(w.max_x), abs(w.max_y)]
+        for o in self.obstacles:
+            values += [abs(v) for v in o.shape.bounds]
+        return max(values)
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """A straight move at robot speed from ``start`` to ``end`` during ``[t_start, t_end]``."""
+
+    start: Point
+    end: Point
+    t_start: float
+    t_end: float
+    length: float
+
+
+@dataclass(frozen=True, slots=True)
+class Wait:
+    """The robot stands at ``position`` from ``t_start`` for ``duration`` seconds.
+
+    ``obstacle_id`` names the moving obstacle it waits for, where one is to blame.
+    """
+
+    position: Point
+    t_start: float
+    duration: float
+    obstacle_id: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Alternative:
+    """One alternative path the planner considered (the paper's "alternate valid paths")."""
+
+    points: tuple[Point, ...]
+    length: float
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A timed plan.
+
+    ``waypoints`` is ``(n, 3)``: ``x, y, t``. Between consecutive waypoints the robot either moves
+    straight at exactly robot speed or, when the two share a position, waits. Segments, waits,
+    length and duration are derived from it; ``waits`` keeps the obstacle each wait is for.
+    """
+
+    waypoints: Array
+    waits: tuple[Wait, ...]
+    algorithm: str
+    envelope: str
+    compute_ms: float = 0.0
+    alternatives: tuple[Alternative, ...] = ()
+    lower_bound: float | None = None
+    stats: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        out = []
+        w = self.waypoints
+        for i in range(len(w) - 1):
+            a, b = w[i], w[i + 1]
+            length = float(np.hypot(b[0] - a[0], b[1] - a[1]))
+            if length > 0:
+                out.append(
+                    Segment(
+                        (float(a[0]), float(a[1])),
+                        (float(b[0]), float(b[1])),
+                        float(a[2]),
+                        float(b[2]),
+                        length,
+                    )
+                )
+        return tuple(out)
+
+    @property
+    def length(self) -> float:
+        return float(sum(s.length for s in self.segments))
+
+    @property
+    def duration(self) -> float:
+        """Arrival time at the goal, in seconds from the start."""
+        return float(self.waypoints[-1, 2]) if len(self.waypoints) else 0.0
