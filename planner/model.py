@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 
@@ -70,9 +69,7 @@ class Workspace:
     def contains(self, p: Array | Point, tol: float = 0.0) -> bool:
         """Is ``p`` inside (within ``tol``)?"""
         x, y = float(p[0]), float(p[1])
-        return (
-            self.min_x - tol <= x <= self.max_x + tol and self.min_y - tol <= y <= self.max_y + tol
-        )
+        return self.min_x - tol <= x <= self.max_x + tol and self.min_y - tol <= y <= self.max_y + tol
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,7 +125,7 @@ class Polygon:
         return np.asarray(np.where(point_in_polygon(p, a), 0.0, d))
 
 
-Shape = Union[Circle, Polygon]
+Shape = Circle | Polygon
 
 
 def rectangle(min_corner: Point, max_corner: Point) -> Polygon:
