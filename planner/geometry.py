@@ -36,6 +36,7 @@ __all__ = [
     "polyline_length",
     "convex_hull",
     "clip_convex",
+    "ray_crossings",
 ]
 
 Array = NDArray[np.float64]
@@ -136,7 +137,7 @@ def point_in_polygon(p: Array, polygon: Array) -> Array:
     px = p[..., 0][..., None]
     py = p[..., 1][..., None]
     straddles = (a[:, 1] > py) != (b[:, 1] > py)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # x_at unused where not straddling
         x_at = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
     hits = straddles & (px < x_at)
     return np.asarray(np.count_nonzero(hits, axis=-1) % 2 == 1)
@@ -233,3 +234,19 @@ def clip_convex(polygon: Array, normal: Array, offset: float) -> Array:
         if (vc < 0 < vn) or (vn < 0 < vc):
             keep.append(cur + (nxt - cur) * (vc / (vc - vn)))
     return np.array(keep, dtype=np.float64).reshape(-1, 2)
+
+
+def ray_crossings(p: Array, a: Array, b: Array) -> NDArray[np.bool_]:
+    """Does the ray from ``p`` towards ``+x`` cross edge ``a b``? (broadcasting)
+
+    The half-open rule of :func:`point_in_polygon`, with the same arithmetic: an edge counts when
+    its end points lie on different sides of the ray's line (an end point exactly on the line
+    counts as below it) and the crossing lies strictly right of ``p``. Summing over a polygon's
+    edges and taking the parity gives :func:`point_in_polygon`; this form lets a caller test
+    points against many polygons at once, with the edges of all of them in one array.
+    """
+    px, py = p[..., 0], p[..., 1]
+    straddles = (a[..., 1] > py) != (b[..., 1] > py)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        x_at = a[..., 0] + (py - a[..., 1]) * (b[..., 0] - a[..., 0]) / (b[..., 1] - a[..., 1])
+    return np.asarray(straddles & (px < x_at))

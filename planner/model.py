@@ -72,7 +72,7 @@ class Workspace:
         return self.min_x - tol <= x <= self.max_x + tol and self.min_y - tol <= y <= self.max_y + tol
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Circle:
     """A disc of ``radius`` around ``center``."""
 
@@ -95,7 +95,7 @@ class Circle:
         return np.asarray(np.maximum(np.hypot(*(np.asarray(p) - self.center).T).T - self.radius, 0.0))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Polygon:
     """A simple polygon, counter-clockwise, not closed. ``kind`` is ``"rectangle"`` or ``"polygon"``."""
 
@@ -139,7 +139,7 @@ def polygon(points: Array | list[list[float]]) -> Polygon:
     return Polygon(ensure_ccw(as_points(points)))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Obstacle:
     """An obstacle: its ``shape`` at time 0 and, if it moves, its ``trajectory`` of translations."""
 
@@ -161,7 +161,7 @@ class Obstacle:
         return Polygon(as_points(self.shape.vertices + off), kind=self.shape.kind)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Environment:
     """One planning problem: robot, start, goal, obstacles, optional workspace."""
 
@@ -223,7 +223,7 @@ class Alternative:
     length: float
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Plan:
     """A timed plan.
 

@@ -20,7 +20,7 @@ from .geometry import Array, as_points
 __all__ = ["Trajectory", "Piece"]
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Piece:
     """One linear piece: on ``[t_start, t_end]`` the offset is ``offset + velocity * (t - t_start)``.
 
@@ -33,7 +33,7 @@ class Piece:
     velocity: Array
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Trajectory:
     """A piecewise-linear translation starting at offset ``(0, 0)`` at time 0.
 

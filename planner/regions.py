@@ -31,12 +31,12 @@ from .geometry import Array, clip_convex
 from .model import Environment, Shape
 from .motion import Trajectory
 
-__all__ = ["MovingEnvelope", "Region", "moving_envelopes", "leg_regions"]
+__all__ = ["MovingEnvelope", "Region", "half_planes", "moving_envelopes", "leg_regions", "time_window"]
 
 INF = math.inf
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class MovingEnvelope:
     """A moving obstacle's envelope as convex parts (time-0 placement) and its trajectory."""
 
@@ -45,9 +45,17 @@ class MovingEnvelope:
     trajectory: Trajectory
     lo: Array  # (2,) bounding box of the parts at time 0
     hi: Array
+    planes: tuple[tuple[Array, Array], ...]  # per part: outward normals (m, 2), offsets (m,)
 
 
-@dataclass(frozen=True, slots=True)
+def half_planes(part: Array) -> tuple[Array, Array]:
+    """Outward normals ``n`` and offsets ``c`` of a CCW convex polygon: interior ``n . x < c``."""
+    edge = np.roll(part, -1, axis=0) - part
+    normals = np.column_stack([edge[:, 1], -edge[:, 0]])
+    return normals, np.einsum("ij,ij->i", normals, part)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Region:
     """An open forbidden region of one leg (see module docstring)."""
 
@@ -128,11 +136,14 @@ def moving_envelopes(env: Environment, kind: str) -> list[MovingEnvelope]:
         assert o.trajectory is not None
         parts = tuple(_parts(o.shape, env.robot.safety, kind))
         allpts = np.vstack(parts)
-        out.append(MovingEnvelope(o.id, parts, o.trajectory, allpts.min(axis=0), allpts.max(axis=0)))
+        planes = tuple(half_planes(p) for p in parts)
+        out.append(
+            MovingEnvelope(o.id, parts, o.trajectory, allpts.min(axis=0), allpts.max(axis=0), planes)
+        )
     return out
 
 
-def _time_window(
+def time_window(
     lo: Array, hi: Array, off: Array, w: Array, ta: float, tb: float, box_lo: Array, box_hi: Array
 ) -> tuple[float, float] | None:
     """Sub-interval of ``[ta, tb]`` when the translated bbox ``[lo, hi] + off + w (t - ta)`` can
@@ -146,7 +157,8 @@ def _time_window(
             if a > 0 or b < 0:
                 return None
             continue
-        x, y = a / w[k], b / w[k]
+        with np.errstate(over="ignore"):
+            x, y = a / w[k], b / w[k]
         if x > y:
             x, y = y, x
         t0, t1 = max(t0, ta + x), min(t1, ta + y)
@@ -167,7 +179,7 @@ def leg_regions(a: Array, b: Array, movers: Sequence[MovingEnvelope], t_from: fl
     regions: list[Region] = []
     for mv in movers:
         for piece in mv.trajectory.pieces(t_from, INF):
-            window = _time_window(
+            window = time_window(
                 mv.lo, mv.hi, piece.offset, piece.velocity, piece.t_start, piece.t_end, box_lo, box_hi
             )
             if window is None:
@@ -177,22 +189,25 @@ def leg_regions(a: Array, b: Array, movers: Sequence[MovingEnvelope], t_from: fl
             if moving and not tb > ta:
                 continue
             off_a = piece.offset + piece.velocity * (ta - piece.t_start)
-            for part in mv.parts:
+            for normals, c in mv.planes:
                 regions.extend(
-                    _part_regions(mv.obstacle_id, part, a, u, length, off_a, piece.velocity, ta, tb)
+                    _part_regions(mv.obstacle_id, normals, c, a, u, length, off_a, piece.velocity, ta, tb)
                 )
     return regions
 
 
 def _part_regions(
-    oid: str, part: Array, a: Array, u: Array, length: float, off: Array, w: Array, ta: float, tb: float
+    oid: str,
+    normals: Array,
+    c: Array,
+    a: Array,
+    u: Array,
+    length: float,
+    off: Array,
+    w: Array,
+    ta: float,
+    tb: float,
 ) -> Iterable[Region]:
-    # Outward normals of the CCW convex part; interior: n . x < n . e.
-    e0 = part
-    e1 = np.roll(part, -1, axis=0)
-    edge = e1 - e0
-    normals = np.column_stack([edge[:, 1], -edge[:, 0]])
-    c = np.einsum("ij,ij->i", normals, e0)
     base = a - off  # obstacle-frame position of the robot at s=0, t=ta
     if not np.any(w != 0):
         # Standing still on [ta, tb]: the condition does not depend on t -> an s-interval.

@@ -32,7 +32,7 @@ from .budget import Budget
 from .errors import NoPath
 from .geometry import Array
 from .model import Wait
-from .regions import MovingEnvelope, Region, leg_regions
+from .regions import MovingEnvelope, Region, leg_regions, time_window
 
 __all__ = [
     "Interval",
@@ -49,6 +49,10 @@ __all__ = [
 
 INF = math.inf
 
+HORIZON = 1e7
+"""Latest time (s, about four months) a plan may use. Beyond it float64 loses the sub-micrometre
+resolution that timing needs, and an obstacle that clears a path only then has parked for good."""
+
 Interval = tuple[float, float, str]
 """An open forbidden interval ``(lo, hi)`` of time and the obstacle id behind it."""
 
@@ -59,26 +63,22 @@ def standing_intervals(p: Array, movers: Sequence[MovingEnvelope], t_from: float
     out: list[Interval] = []
     for mv in movers:
         for piece in mv.trajectory.pieces(t_from, INF):
-            off, w, ta, tb = piece.offset, piece.velocity, piece.t_start, piece.t_end
-            for part in mv.parts:
-                e0 = part
-                edge = np.roll(part, -1, axis=0) - e0
-                normals = np.column_stack([edge[:, 1], -edge[:, 0]])
-                c = np.einsum("ij,ij->i", normals, e0)
-                # n . (p - off - w (t - ta)) < c   <=>   -(n.w) (t - ta) < c - n.(p - off)
+            off, w = piece.offset, piece.velocity
+            window = time_window(mv.lo, mv.hi, off, w, piece.t_start, piece.t_end, p, p)
+            if window is None:
+                continue
+            ta = piece.t_start
+            for normals, c in mv.planes:
+                # n . (p - off - w (t - ta)) < c   <=>   k (t - ta) < r  with  k = -(n . w)
                 k = -(normals @ w)
                 r = c - normals @ (p - off)
-                lo, hi = ta, tb
-                empty = False
-                for kk, rr in zip(k, r, strict=True):
-                    if kk > 0:
-                        hi = min(hi, ta + rr / kk)
-                    elif kk < 0:
-                        lo = max(lo, ta + rr / kk)
-                    elif rr <= 0:
-                        empty = True
-                        break
-                if not empty and hi > lo:
+                if np.any((k == 0) & (r <= 0)):
+                    continue
+                with np.errstate(divide="ignore", over="ignore"):
+                    bound = ta + r / k
+                lo = max(window[0], float(bound[k < 0].max(initial=-INF)))
+                hi = min(window[1], float(bound[k > 0].min(initial=INF)))
+                if hi > lo:
                     out.append((lo, hi, mv.obstacle_id))
     return out
 
@@ -115,7 +115,7 @@ def safe_intervals(forbidden: list[Interval], t_from: float = 0.0) -> list[tuple
     return out
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Chain:
     """Stopping points along a polyline and what forbids standing at them and hopping between.
 
@@ -214,7 +214,7 @@ def _earliest_departure(
         if lo >= t:
             break
         t, blame = hi, oid
-    if t > latest or t == INF:
+    if t > latest or t > HORIZON:
         return None
     return t, blame
 

@@ -273,7 +273,7 @@ def plan_partially_dynamic(env: Environment, budget: Budget) -> Plan:
         if mv is None:
             break
         obstacle = next(o for o in env.moving_obstacles if o.id == mv.obstacle_id)
-        if np.isfinite(mv.trajectory.end_time) and obstacle not in parked:
+        if np.isfinite(mv.trajectory.end_time) and obstacle.id not in {p.id for p in parked}:
             end = mv.trajectory.end_time
             parked.append(Obstacle(obstacle.id, obstacle.shape_at(end)))
             continue

@@ -1,0 +1,238 @@
+"""Earliest arrival among moving obstacles: velocity tuning and safe-interval search.
+
+Two layers, both exact in continuous time for obstacles translating piecewise-linearly:
+
+1. **Velocity tuning** (:func:`planner.timing.tune_velocity`) of the static shortest path: the
+   earliest stop-and-go timing along it.
+2. **Safe-interval path planning** (SIPP, Phillips & Likhachev 2011) over the visibility graph:
+   states are (vertex, safe interval); an edge is traversed at full speed with optional stops at
+   its start and at points just before each swept band (the stopping points of a
+   :class:`~planner.timing.Chain`), and its collision windows with every moving obstacle are
+   computed analytically. A* on arrival time with the admissible heuristic
+   ``|p - goal| / speed`` returns the earliest arrival over the graph.
+
+The graph is the static map's convex envelope vertices plus start and goal, and — so that the
+search can go round an obstacle that parks on the path, or step aside from one that drives along
+it — the corners of each relevant moving obstacle's envelope box at its knot times, at its final
+rest, and at a few instants spread over the static plan's duration. The better of the two layers
+is returned, so the arrival is never later than velocity tuning's.
+
+Notes
+-----
+Optimal among plans whose bends lie on the graph's vertices and whose stops lie on chain stopping
+points; not optimal in general (time-optimal planning among moving obstacles is NP-hard in the
+plane). Every returned plan is collision-free with respect to the envelopes.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .budget import Budget
+from .errors import BudgetExceeded, NoPath
+from .geometry import Array, polyline_length, tolerance
+from .model import Environment, Plan, Wait
+from .regions import MovingEnvelope, moving_envelopes
+from .timing import Chain, ChainLabel, build_chain, safe_intervals, search_chain, standing_intervals, tune_velocity
+
+__all__ = ["plan_timed", "safe_interval_search"]
+
+SAMPLE_INSTANTS = 6
+"""Instants (spread over the static plan's duration) at which moving envelopes give side-step vertices."""
+
+
+def _side_step_points(movers: Sequence[MovingEnvelope], horizon: float, margin: float) -> Array:
+    pts = []
+    for mv in movers:
+        traj = mv.trajectory
+        times = {0.0, *[float(t) for t in traj.times]}
+        times.update(horizon * (k + 1) / SAMPLE_INSTANTS for k in range(SAMPLE_INSTANTS))
+        lo, hi = mv.lo - margin, mv.hi + margin
+        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        for t in sorted(times):
+            pts.append(corners + traj.offset_at(t))
+    return np.vstack(pts) if pts else np.zeros((0, 2))
+
+
+class _Graph:
+    """Start, goal, the static map's vertices and side-step vertices, with lazy neighbours."""
+
+    def __init__(self, static_map: Any, start: Array, goal: Array, extra: Array, workspace: Any, tol: float):
+        self.map = static_map
+        base = np.asarray(static_map.vertices, dtype=np.float64).reshape(-1, 2)
+        keep = [
+            p
+            for p in extra
+            if (workspace is None or workspace.contains(p)) and static_map.point_free(p)
+        ]
+        self.n_static = len(base)
+        self.points = np.vstack([start[None, :], goal[None, :], base, np.array(keep).reshape(-1, 2)])
+        self.extra_ids = np.arange(2 + self.n_static, len(self.points))
+        self._nbrs: dict[int, list[int]] = {}
+
+    def neighbours(self, i: int) -> list[int]:
+        got = self._nbrs.get(i)
+        if got is not None:
+            return got
+        p = self.points[i]
+        if 2 <= i < 2 + self.n_static:
+            static = [2 + int(j) for j in self.map.neighbours(i - 2)]
+        else:
+            static = [2 + int(j) for j in self.map.visible_from(p)]
+        out = [j for j in static if j != i]
+        for j in (1, *self.extra_ids.tolist()):
+            if j != i and self.map.segment_free(p, self.points[j]):
+                out.append(int(j))
+        if i in self.extra_ids or i == 0:
+            pass
+        self._nbrs[i] = out
+        return out
+
+
+def safe_interval_search(
+    env: Environment,
+    static_map: Any,
+    movers: Sequence[MovingEnvelope],
+    extra: Array,
+    budget: Budget,
+    tol: float,
+) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
+    """SIPP from ``env.start`` to ``env.goal`` (see module docstring).
+
+    Raises
+    ------
+    NoPath, BudgetExceeded
+    """
+    speed = env.robot.speed
+    start = np.asarray(env.start, dtype=np.float64)
+    goal = np.asarray(env.goal, dtype=np.float64)
+    graph = _Graph(static_map, start, goal, extra, env.workspace, tol)
+    safe_cache: dict[int, list[tuple[float, float, str | None]]] = {}
+    chains: dict[tuple[int, int], Chain] = {}
+
+    def safe(i: int) -> list[tuple[float, float, str | None]]:
+        got = safe_cache.get(i)
+        if got is None:
+            got = safe_intervals(standing_intervals(graph.points[i], movers))
+            safe_cache[i] = got
+        return got
+
+    def h(i: int) -> float:
+        return float(np.hypot(*(graph.points[i] - goal))) / speed
+
+    k0 = next((k for k, (lo, hi, _) in enumerate(safe(0)) if lo <= 0.0 <= hi), None)
+    if k0 is None:
+        raise NoPath("the start is inside a moving obstacle's envelope at time 0")
+    # state -> (arrival, parent state, edge chain, chain labels, end label)
+    best: dict[tuple[int, int], float] = {(0, k0): 0.0}
+    parent: dict[tuple[int, int], tuple[tuple[int, int], Chain, dict[tuple[int, int], ChainLabel], ChainLabel] | None] = {
+        (0, k0): None
+    }
+    closed: set[tuple[int, int]] = set()
+    heap: list[tuple[float, float, int, int]] = [(h(0), 0.0, 0, k0)]
+    expansions = 0
+    while heap:
+        budget.check()
+        _, arrival, i, k = heapq.heappop(heap)
+        if (i, k) in closed:
+            continue
+        closed.add((i, k))
+        if i == 1:
+            return (*_reconstruct(parent, (i, k), start), {"expansions": expansions, "graph_vertices": len(graph.points)})
+        expansions += 1
+        latest = safe(i)[k][1]
+        for j in graph.neighbours(i):
+            budget.check()
+            chain = chains.get((i, j))
+            if chain is None:
+                chain = build_chain(graph.points[[i, j]], movers, speed, tol, budget=budget)
+                chains[(i, j)] = chain
+            labels = search_chain(chain, speed, t_start=arrival, start_latest=latest, budget=budget)
+            last = len(chain.points) - 1
+            for (jj, kk), lab in labels.items():
+                if jj != last:
+                    continue
+                # The chain's safe intervals at its end are those of vertex j.
+                state = (j, kk)
+                if state in closed or lab.arrival >= best.get(state, np.inf):
+                    continue
+                best[state] = lab.arrival
+                parent[state] = ((i, k), chain, labels, lab)
+                heapq.heappush(heap, (lab.arrival + h(j), lab.arrival, j, kk))
+    raise NoPath("no timed path over the visibility graph avoids the moving obstacles")
+
+
+def _reconstruct(
+    parent: dict[Any, Any], end: tuple[int, int], start: Array
+) -> tuple[Array, tuple[Wait, ...]]:
+    from .timing import _trace
+
+    pieces = []
+    waits: list[Wait] = []
+    state = end
+    while parent[state] is not None:
+        prev, chain, labels, lab = parent[state]
+        rows, w = _trace(labels, lab, chain)
+        pieces.append(rows)
+        waits[:0] = list(w)
+        state = prev
+    pieces.reverse()
+    if not pieces:
+        return np.array([[start[0], start[1], 0.0]]), ()
+    rows = np.vstack([pieces[0], *[p[1:] for p in pieces[1:]]])
+    return rows, tuple(waits)
+
+
+def plan_timed(
+    env: Environment,
+    static_map: Any,
+    path: Array,
+    *,
+    envelope: str,
+    budget: Budget,
+    stats: dict[str, int] | None = None,
+) -> Plan:
+    """The earliest-arrival plan among ``env``'s moving obstacles (see module docstring).
+
+    ``path`` is the static shortest path from start to goal on ``static_map``.
+    """
+    tol = tolerance(env.extent)
+    speed = env.robot.speed
+    movers = moving_envelopes(env, envelope)
+    out_stats = dict(stats or {})
+    lower = polyline_length(path) / speed
+    candidates: list[tuple[Array, tuple[Wait, ...], str]] = []
+    try:
+        rows, waits = tune_velocity(path, movers, speed, tol, budget=budget)
+        candidates.append((rows, waits, "velocity_tuning"))
+    except NoPath:
+        pass
+    if not candidates or candidates[0][0][-1, 2] > lower + 1e-9:
+        horizon = max(lower, 1.0) * 2.0
+        extra = _side_step_points(movers, horizon, 10 * tol)
+        try:
+            rows, waits, sipp_stats = safe_interval_search(env, static_map, movers, extra, budget, tol)
+            candidates.append((rows, waits, "safe_interval_search"))
+            out_stats.update(sipp_stats)
+        except NoPath:
+            pass
+        except BudgetExceeded:
+            if not candidates:
+                raise
+            out_stats["sipp_timed_out"] = 1
+    if not candidates:
+        raise NoPath("no plan avoids the moving obstacles")
+    rows, waits, layer = min(candidates, key=lambda c: float(c[0][-1, 2]))
+    out_stats["layer_sipp"] = int(layer == "safe_interval_search")
+    return Plan(
+        waypoints=rows,
+        waits=waits,
+        algorithm="visibility",
+        envelope=envelope,
+        lower_bound=lower,
+        stats=out_stats,
+    )
