@@ -39,8 +39,8 @@ allowed. Start and goal must match within :func:`~planner.geometry.tolerance` of
 within 1e-6 relative; its length may also be off by the geometric tolerance, which absorbs the
 rounding of the times of very short legs.
 
-Speed
------
+Performance
+-----------
 Obstacles are first screened by the distance between the bounding box of each trace and the
 obstacle's bounding box (a lower bound of the true distance), vectorised over all pairs; only pairs
 the screen cannot rule out are measured exactly, with numpy over all their edges at once. The
@@ -137,7 +137,9 @@ def verify(env: Environment, waypoints: Array | Plan, *, tol: float = TOUCH_TOL)
 
     Notes
     -----
-    See the module docstring for why this is exact and independent of the planners.
+    See the module docstring for why this is exact and independent of the planners. A leg whose
+    time runs backwards is reported as such and not measured for clearance; a single waypoint is
+    measured as an instant at the start.
     """
     raw = waypoints.waypoints if isinstance(waypoints, Plan) else waypoints
     w = np.asarray(raw, dtype=np.float64)
@@ -219,9 +221,8 @@ def _timing_violations(env: Environment, w: Array) -> list[Violation]:
     out: list[Violation] = []
     pos_tol = tolerance(env.extent)
     speed = env.robot.speed
-    dt = np.diff(w[:, 2])
     dist = np.hypot(*np.diff(w[:, :2], axis=0).T)
-    for i in range(len(dt)):
+    for i in range(len(w) - 1):
         t0, t1, d = float(w[i, 2]), float(w[i + 1, 2]), float(dist[i])
         where = _xy(w[i])
         if t1 < t0:
@@ -474,11 +475,11 @@ class _Scan:
                 break
             if len(todo) > _BOUND_BATCH:
                 todo = todo[np.argpartition(bound[todo], _BOUND_BATCH)[:_BOUND_BATCH]]
-        for q in np.nonzero(d < self.limit)[0]:
-            row = int(k[q])
-            key = (int(traces.leg[row]), int(obstacle[q]))
-            if key not in self.worst or d[q] < self.worst[key][0]:
-                self.worst[key] = (float(d[q]), r0[q], r1[q], float(traces.t0[row]), float(traces.t1[row]))
+        for i in np.nonzero(d < self.limit)[0]:
+            row = int(k[i])
+            key = (int(traces.leg[row]), int(obstacle[i]))
+            if key not in self.worst or d[i] < self.worst[key][0]:
+                self.worst[key] = (float(d[i]), r0[i], r1[i], float(traces.t0[row]), float(traces.t1[row]))
 
     def violations(self, w: Array) -> list[Violation]:
         """One collision per (leg, obstacle), at its worst approach, in order of time."""
