@@ -80,6 +80,12 @@ class Circle:
     radius: float
     kind: str = "circle"
 
+    def __post_init__(self) -> None:
+        center = np.array(self.center, dtype=np.float64).reshape(2)
+        center.setflags(write=False)
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "radius", float(self.radius))
+
     @property
     def centroid(self) -> Array:
         return self.center
@@ -101,6 +107,10 @@ class Polygon:
 
     vertices: Array
     kind: str = "polygon"
+
+    def __post_init__(self) -> None:
+        # Copy, freeze and orient counter-clockwise: envelopes' outward normals rely on it.
+        object.__setattr__(self, "vertices", ensure_ccw(as_points(self.vertices)))
 
     @property
     def centroid(self) -> Array:
