@@ -1,11 +1,17 @@
 """The one conversion layer between wire models and planner types.
 
-wire -> planner: :func:`to_environment`; planner result -> wire: :func:`plan_document`;
-planner error -> wire: :func:`error_document`. Routes and adapters never touch numpy.
+wire -> planner: :func:`to_environment`; planner result -> wire: :func:`plan_document` (and back,
+for pictures of a saved plan: :func:`plan_from_document`); planner error -> wire:
+:func:`error_document`; a pydantic error location -> the JSON path a client sees: :func:`json_path`.
+Routes and adapters never touch numpy.
+
+Documents are plain ``dict``/``list``/``float``/``int``/``str`` values (numpy scalars converted here,
+once), so any JSON serialiser, pydantic's included, writes them without a fallback.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -13,9 +19,26 @@ import numpy as np
 import planner
 from planner import model as pm
 
-from .environment import CircleIn, EnvironmentIn, ObstacleIn, PathMotionIn, PolygonIn, RectangleIn
+from .environment import (
+    UNION_TAGS,
+    CircleIn,
+    EnvironmentIn,
+    ObstacleIn,
+    PathMotionIn,
+    PolygonIn,
+    RectangleIn,
+)
+from .plan import PlanDocument
 
-__all__ = ["to_environment", "to_obstacle", "plan_document", "error_document", "planner_error_document"]
+__all__ = [
+    "to_environment",
+    "to_obstacle",
+    "plan_document",
+    "plan_from_document",
+    "error_document",
+    "planner_error_document",
+    "json_path",
+]
 
 
 def to_obstacle(o: ObstacleIn) -> pm.Obstacle:
@@ -45,7 +68,9 @@ def to_environment(env: EnvironmentIn) -> pm.Environment:
     """A planner :class:`~planner.model.Environment` from a validated wire model."""
     ws = None
     if env.workspace is not None:
-        ws = pm.Workspace(env.workspace.min[0], env.workspace.min[1], env.workspace.max[0], env.workspace.max[1])
+        ws = pm.Workspace(
+            env.workspace.min[0], env.workspace.min[1], env.workspace.max[0], env.workspace.max[1]
+        )
     return pm.Environment(
         robot=pm.Robot(env.robot.radius, env.robot.clearance, env.robot.speed),
         start=(float(env.start[0]), float(env.start[1])),
@@ -70,33 +95,57 @@ def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, 
             {
                 "start": _pt(s.start),
                 "end": _pt(s.end),
-                "t_start": s.t_start,
-                "t_end": s.t_end,
-                "length": s.length,
+                "t_start": float(s.t_start),
+                "t_end": float(s.t_end),
+                "length": float(s.length),
             }
             for s in plan.segments
         ],
         "waits": [
             {
                 "position": _pt(w.position),
-                "t_start": w.t_start,
-                "duration": w.duration,
-                "obstacle": w.obstacle_id,
+                "t_start": float(w.t_start),
+                "duration": float(w.duration),
+                "obstacle": None if w.obstacle_id is None else str(w.obstacle_id),
             }
             for w in plan.waits
         ],
-        "length": plan.length,
-        "duration": plan.duration,
-        "lower_bound": plan.lower_bound,
-        "compute_ms": plan.compute_ms,
+        "length": float(plan.length),
+        "duration": float(plan.duration),
+        "lower_bound": None if plan.lower_bound is None else float(plan.lower_bound),
+        "compute_ms": float(plan.compute_ms),
         "alternatives": [
-            {"points": [_pt(p) for p in a.points], "length": a.length} for a in plan.alternatives
+            {"points": [_pt(p) for p in a.points], "length": float(a.length)} for a in plan.alternatives
         ],
-        "stats": dict(plan.stats),
+        "stats": {str(k): int(v) for k, v in plan.stats.items()},
     }
     if request_id is not None:
         doc["request_id"] = request_id
     return doc
+
+
+def plan_from_document(document: PlanDocument) -> pm.Plan:
+    """The planner :class:`~planner.model.Plan` of a validated plan document (its inverse).
+
+    Segments, length and duration are derived from the waypoints again, so a document whose figures
+    disagree with its waypoints gives the waypoints' figures.
+    """
+    waypoints = np.array([[w.x, w.y, w.t] for w in document.waypoints], dtype=np.float64).reshape(-1, 3)
+    waypoints.setflags(write=False)
+    return pm.Plan(
+        waypoints=waypoints,
+        waits=tuple(
+            pm.Wait((w.position[0], w.position[1]), w.t_start, w.duration, w.obstacle) for w in document.waits
+        ),
+        algorithm=document.algorithm,
+        envelope=document.envelope,
+        compute_ms=document.compute_ms,
+        alternatives=tuple(
+            pm.Alternative(tuple((p[0], p[1]) for p in a.points), a.length) for a in document.alternatives
+        ),
+        lower_bound=document.lower_bound,
+        stats=dict(document.stats),
+    )
 
 
 def error_document(
@@ -122,3 +171,28 @@ def planner_error_document(exc: planner.PlannerError, *, request_id: str | None 
     return error_document(
         exc.code, exc.message, obstacle=exc.obstacle_id, field=exc.field, request_id=request_id
     )
+
+
+def json_path(loc: Sequence[int | str]) -> str | None:
+    """The JSON path of a pydantic error location, as a client wrote the document.
+
+    ``("obstacles", 2, "shape", "circle", "radius")`` becomes ``"obstacles[2].shape.radius"``: list
+    indices in brackets, and the tag pydantic inserts after a tagged union's key dropped (the client
+    never wrote it). The empty location (the document itself) is ``None``.
+
+    >>> json_path(("obstacles", 0, "motion", "path", "path", 3))
+    'obstacles[0].motion.path[3]'
+    """
+    out = ""
+    skip: frozenset[str] = frozenset()
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+            skip = frozenset()
+            continue
+        if part in skip:
+            skip = frozenset()
+            continue
+        out += f".{part}" if out else part
+        skip = UNION_TAGS.get(part, frozenset())
+    return out or None

@@ -11,12 +11,18 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    AfterValidator,
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
+    Tag,
+    field_validator,
     model_validator,
 )
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema, core_schema
 
 __all__ = [
     "Limits",
@@ -31,10 +37,13 @@ __all__ = [
     "ShapeIn",
     "VelocityMotionIn",
     "PathMotionIn",
+    "MotionIn",
     "ObstacleIn",
     "PlannerOptionsIn",
     "EnvironmentIn",
     "PlanRequest",
+    "BatchRequest",
+    "UNION_TAGS",
 ]
 
 MAX_ABS_COORDINATE = 1e9
@@ -53,16 +62,17 @@ class Limits:
 DEFAULT_LIMITS = Limits()
 
 
-def _finite(v: float) -> float:
-    if not (-MAX_ABS_COORDINATE <= v <= MAX_ABS_COORDINATE):
-        raise ValueError(f"must be a finite number of magnitude <= {MAX_ABS_COORDINATE:g}")
-    return v
-
-
-Coordinate = Annotated[float, Field(allow_inf_nan=False), AfterValidator(_finite)]
+# Bounds as Field constraints rather than a validator function, so that they show in the JSON schema
+# (and clients, /docs and the fuzzer see them).
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_ABS_COORDINATE, le=MAX_ABS_COORDINATE)]
 Vec2 = Annotated[tuple[Coordinate, Coordinate], Field(description="[x, y] in metres")]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+
+MIN_SPEED = 1e-6
+"""Speeds below a micrometre per second are a unit error; they also overflow arrival times
+(distance / speed) to infinity."""
+Speed = Annotated[float, Field(ge=MIN_SPEED, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
 
 _strict = ConfigDict(extra="forbid", frozen=True)
 
@@ -87,7 +97,7 @@ class RobotIn(BaseModel):
     model_config = _strict
     radius: Positive = Field(description="disc radius, m")
     clearance: NonNegative = Field(0.0, description="extra safe distance, m")
-    speed: Positive = Field(description="travel speed, m/s")
+    speed: Speed = Field(description="travel speed, m/s")
 
 
 class RectangleIn(BaseModel):
@@ -136,14 +146,40 @@ class PathMotionIn(BaseModel):
 
     model_config = _strict
     path: list[Vec2] = Field(min_length=1, max_length=DEFAULT_LIMITS.max_path_points)
-    speed: Positive
+    speed: Speed
+
+
+def _motion_kind(value: Any) -> str | None:
+    """The motion form by its key, so an error names the one form the client meant."""
+    if isinstance(value, dict):
+        return "path" if "path" in value else "velocity" if "velocity" in value else None
+    if isinstance(value, PathMotionIn):
+        return "path"
+    return "velocity" if isinstance(value, VelocityMotionIn) else None
+
+
+MotionIn = Annotated[
+    Annotated[VelocityMotionIn, Tag("velocity")] | Annotated[PathMotionIn, Tag("path")],
+    Discriminator(
+        _motion_kind,
+        custom_error_type="invalid_motion",
+        custom_error_message="motion needs either 'velocity' (with optional 'until') or 'path' and 'speed'",
+    ),
+]
+
+UNION_TAGS: dict[str, frozenset[str]] = {
+    "shape": frozenset({"rectangle", "circle", "polygon"}),
+    "motion": frozenset({"velocity", "path"}),
+}
+"""The tagged unions by key, with their tags. Pydantic puts the tag into an error's location
+(``obstacles.0.shape.circle.radius``); :func:`schemas.convert.json_path` drops it again."""
 
 
 class ObstacleIn(BaseModel):
     model_config = _strict
     id: str = Field(min_length=1, max_length=200)
     shape: ShapeIn
-    motion: VelocityMotionIn | PathMotionIn | None = None
+    motion: MotionIn | None = None
 
 
 class PlannerOptionsIn(BaseModel):
@@ -169,14 +205,16 @@ class EnvironmentIn(BaseModel):
     description: str | None = Field(None, max_length=10_000)
     expect: dict[str, Any] | None = None
 
-    @model_validator(mode="after")
-    def _unique_ids(self) -> EnvironmentIn:
+    # A field validator rather than a model validator, so the error's location is ``obstacles``.
+    @field_validator("obstacles")
+    @classmethod
+    def _unique_ids(cls, obstacles: list[ObstacleIn]) -> list[ObstacleIn]:
         seen: set[str] = set()
-        for i, o in enumerate(self.obstacles):
+        for i, o in enumerate(obstacles):
             if o.id in seen:
                 raise ValueError(f"obstacles[{i}].id {o.id!r} is not unique")
             seen.add(o.id)
-        return self
+        return obstacles
 
 
 class PlanRequest(EnvironmentIn):
@@ -184,3 +222,33 @@ class PlanRequest(EnvironmentIn):
 
     planner: PlannerOptionsIn = Field(default_factory=PlannerOptionsIn)
     request_id: str | None = Field(None, max_length=200)
+
+
+MAX_BATCH = 1_000
+"""Hard cap on the items of one batch (the service may configure fewer)."""
+
+
+class _DocumentedAs:
+    """Annotation: the value stays any JSON value, while its JSON schema is ``model``'s.
+
+    Batch items are validated later, one by one, which is what lets one bad item fail alone; the
+    schema still says what each item should be.
+    """
+
+    def __init__(self, model: type[BaseModel]) -> None:
+        self.model = model
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> CoreSchema:
+        return core_schema.any_schema()
+
+    def __get_pydantic_json_schema__(
+        self, schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        return handler(self.model.__pydantic_core_schema__)
+
+
+class BatchRequest(BaseModel):
+    """``POST /v1/plan/batch`` body: many plan requests, each planned independently, in order."""
+
+    model_config = _strict
+    requests: list[Annotated[Any, _DocumentedAs(PlanRequest)]] = Field(min_length=1, max_length=MAX_BATCH)

@@ -63,9 +63,7 @@ def test_figure_2_two_alternatives_with_their_euclidean_lengths() -> None:
 
 def test_figure_3_a_concave_obstacle_is_negotiated_around_its_enclosing_rectangle() -> None:
     # An L whose bounding box is [4, 6] x [-1, 2]; amplified: [3.5, 6.5] x [-1.5, 2.5].
-    ell = Obstacle(
-        "ell", planner.polygon([[4, -1], [6, -1], [6, 0], [5, 0], [5, 2], [4, 2]])
-    )
+    ell = Obstacle("ell", planner.polygon([[4, -1], [6, -1], [6, 0], [5, 0], [5, 2], [4, 2]]))
     env = Environment(ROBOT, S, T, (ell,))
     below = hypot(3.5, 1.5) + 3.0 + hypot(3.5, 1.5)
     result = direction(env)

@@ -1,0 +1,214 @@
+"""HTTP load benchmark: plans/s and latency of ``POST /v1/plan`` at 1, 8 and 64 concurrent clients.
+
+    python -m benchmarks.http_load                      # paper-static, 2 workers, 5 s per level
+    python -m benchmarks.http_load --duration 10 --concurrency 1 8 64 128
+    python -m benchmarks.http_load --url http://127.0.0.1:8000   # drive a server already running
+
+Starts ``detour serve --workers 2`` on a free loopback port (unless ``--url``), waits until it is
+ready, drives it with an asynchronous HTTP client (aiohttp: a light client matters, since it shares
+the machine's cores with the server) for a bounded time per concurrency level, prints a table, and
+always stops the server it started (by its PID). Only loopback addresses are accepted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import aiohttp
+
+__all__ = ["Level", "drive", "main"]
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCENARIO = ROOT / "examples" / "paper-static.json"
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+@dataclass(frozen=True, slots=True)
+class Level:
+    """The result of one concurrency level."""
+
+    clients: int
+    seconds: float
+    latencies_ms: tuple[float, ...]  # of successful plans, sorted
+    errors: int
+
+    @property
+    def plans_per_second(self) -> float:
+        return len(self.latencies_ms) / self.seconds
+
+    def percentile(self, q: float) -> float:
+        """Nearest-rank percentile ``q`` in [0, 100] of the latencies (ms); NaN without any."""
+        if not self.latencies_ms:
+            return float("nan")
+        rank = max(1, int(round(q / 100.0 * len(self.latencies_ms))))
+        return self.latencies_ms[min(rank, len(self.latencies_ms)) - 1]
+
+
+async def _client(
+    session: aiohttp.ClientSession,
+    url: str,
+    body: bytes,
+    deadline: float,
+    latencies: list[float],
+    errors: list[int],
+) -> None:
+    headers = {"content-type": "application/json"}
+    while time.perf_counter() < deadline:
+        started = time.perf_counter()
+        try:
+            async with session.post(url, data=body, headers=headers) as response:
+                payload = await response.read()
+                ok = response.status == 200 and payload.startswith(b'{"status":"ok"')
+        except aiohttp.ClientError:
+            ok = False
+        if ok:
+            latencies.append((time.perf_counter() - started) * 1000.0)
+        else:
+            errors.append(1)
+
+
+async def drive(base: str, body: bytes, clients: int, seconds: float) -> Level:
+    """``clients`` concurrent loops posting ``body`` to ``base``/v1/plan for ``seconds``."""
+    latencies: list[float] = []
+    errors: list[int] = []
+    connector = aiohttp.TCPConnector(limit=clients, force_close=False)
+    timeout = aiohttp.ClientTimeout(total=30)
+    async with aiohttp.ClientSession(connector=connector, timeout=timeout) as session:
+        started = time.perf_counter()
+        deadline = started + seconds
+        await asyncio.gather(
+            *(_client(session, f"{base}/v1/plan", body, deadline, latencies, errors) for _ in range(clients))
+        )
+        elapsed = time.perf_counter() - started
+    return Level(clients, elapsed, tuple(sorted(latencies)), len(errors))
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _detour() -> list[str]:
+    script = Path(sys.executable).with_name("detour")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "service"]
+
+
+def _wait_ready(base: str, process: subprocess.Popen[bytes] | None, timeout: float = 60.0) -> None:
+    async def probe() -> int:
+        async with aiohttp.ClientSession(timeout=aiohttp.ClientTimeout(total=2)) as session:
+            async with session.get(f"{base}/readyz") as response:
+                return response.status
+
+    deadline = time.monotonic() + timeout
+    status = 0
+    while time.monotonic() < deadline:
+        if process is not None and process.poll() is not None:
+            raise SystemExit(f"the server exited with status {process.returncode}")
+        try:
+            status = asyncio.run(probe())
+        except (TimeoutError, aiohttp.ClientError, OSError):
+            status = 0
+        if status == 200:
+            return
+        time.sleep(0.2)
+    raise SystemExit(f"the server at {base} did not become ready (last /readyz status: {status})")
+
+
+@contextmanager
+def _server(workers: int, log_level: str) -> Iterator[str]:
+    """``detour serve`` on a free loopback port, stopped by its PID however the benchmark ends."""
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("DETOUR_")}
+    process = subprocess.Popen(
+        [*_detour(), "serve", "--port", str(port), "--workers", str(workers), "--log-level", log_level],
+        env=env,
+        start_new_session=True,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        _wait_ready(base, process)
+        yield base
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGTERM)
+            try:
+                process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait(timeout=5)
+
+
+def format_levels(levels: Sequence[Level]) -> str:
+    lines = [f"{'clients':>7}  {'plans':>7}  {'plans/s':>8}  {'p50 ms':>7}  {'p99 ms':>7}  {'errors':>6}"]
+    for r in levels:
+        lines.append(
+            f"{r.clients:>7}  {len(r.latencies_ms):>7}  {r.plans_per_second:>8.0f}  "
+            f"{r.percentile(50):>7.2f}  {r.percentile(99):>7.2f}  {r.errors:>6}"
+        )
+    return "\n".join(lines)
+
+
+def _run(base: str, body: bytes, args: argparse.Namespace) -> list[Level]:
+    asyncio.run(drive(base, body, max(args.concurrency), args.warmup))  # warm both workers up
+    levels = []
+    for clients in args.concurrency:
+        levels.append(asyncio.run(drive(base, body, clients, args.duration)))
+        print(format_levels(levels[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
+    return levels
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.http_load", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO)
+    parser.add_argument("--concurrency", type=int, nargs="+", default=[1, 8, 64])
+    parser.add_argument("--duration", type=float, default=5.0, help="seconds per level (default 5)")
+    parser.add_argument("--warmup", type=float, default=1.0, help="seconds of warm-up (default 1)")
+    parser.add_argument(
+        "--algorithm", choices=("visibility", "direction"), help="default: the scenario's own"
+    )
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--log-level", default="warning", help="of the server started (default warning)")
+    parser.add_argument("--url", help="benchmark this running server (loopback only) instead of starting one")
+    args = parser.parse_args(argv)
+    if not 0 < args.duration <= 120:
+        parser.error("--duration must be in (0, 120] seconds")
+    body = args.scenario.read_bytes()
+    if args.algorithm:
+        document = json.loads(body)
+        document["planner"] = {**document.get("planner", {}), "algorithm": args.algorithm}
+        body = json.dumps(document).encode()
+    if args.url:
+        if urlsplit(args.url).hostname not in LOOPBACK:
+            parser.error("--url must be a loopback address")
+        base = args.url.rstrip("/")
+        _wait_ready(base, None, timeout=5.0)
+        levels = _run(base, body, args)
+        where = base
+    else:
+        with _server(args.workers, args.log_level) as base:
+            levels = _run(base, body, args)
+        where = f"detour serve --workers {args.workers} (log level {args.log_level})"
+    planner = args.algorithm or "the scenario's planner"
+    print(f"{args.scenario.name} ({planner}), {args.duration:g} s per level, {where}, {os.cpu_count()} CPUs")
+    print(format_levels(levels))
+    return 1 if any(r.errors for r in levels) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,155 @@
+"""Pydantic v2 models of the response documents: a plan, an error, a batch, health and readiness.
+
+They are the wire contract, the same on HTTP and Zenoh, and what OpenAPI documents. The service
+builds the documents as plain values in :mod:`schemas.convert` and serialises them once; these
+models are not instantiated per request (a response would otherwise be validated twice). The test
+suite validates every document it sees against them, and the fuzzer checks every response against
+the OpenAPI schema generated from them, so the documents and the models cannot drift apart.
+
+``extra="forbid"`` puts ``additionalProperties: false`` into the schema: clients may rely on it.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "ErrorCode",
+    "WaypointOut",
+    "SegmentOut",
+    "WaitOut",
+    "AlternativeOut",
+    "PlanDocument",
+    "ErrorBody",
+    "ErrorDocument",
+    "PlanResponse",
+    "BatchDocument",
+    "HealthDocument",
+    "ReadyDocument",
+]
+
+_out = ConfigDict(extra="forbid", frozen=True)
+
+XY = Annotated[tuple[float, float], Field(description="[x, y] in metres")]
+
+ErrorCode = Literal[
+    "invalid",
+    "start_blocked",
+    "goal_blocked",
+    "no_path",
+    "timeout",
+    "too_large",
+    "unauthorized",
+    "overloaded",
+    "not_found",
+    "method_not_allowed",
+    "internal",
+]
+"""Every ``error.code`` a client can see; ``service.errors`` says which status goes with which."""
+
+
+class WaypointOut(BaseModel):
+    """Where the robot is at time ``t``; between waypoints it moves straight at robot speed or waits."""
+
+    model_config = _out
+    x: float
+    y: float
+    t: float = Field(description="seconds from the start")
+
+
+class SegmentOut(BaseModel):
+    """One straight move at robot speed."""
+
+    model_config = _out
+    start: XY
+    end: XY
+    t_start: float
+    t_end: float
+    length: float = Field(description="metres")
+
+
+class WaitOut(BaseModel):
+    """The robot stands still at ``position`` for ``duration`` seconds from ``t_start``."""
+
+    model_config = _out
+    position: XY
+    t_start: float
+    duration: float
+    obstacle: str | None = Field(description="the moving obstacle waited for, where one is to blame")
+
+
+class AlternativeOut(BaseModel):
+    """An alternative path the planner considered (the paper's "alternate valid paths")."""
+
+    model_config = _out
+    points: list[XY]
+    length: float
+
+
+class PlanDocument(BaseModel):
+    """A plan: ``status`` is ``"ok"``."""
+
+    model_config = _out
+    status: Literal["ok"]
+    algorithm: Literal["visibility", "direction"]
+    envelope: Literal["exact", "box"]
+    waypoints: list[WaypointOut]
+    segments: list[SegmentOut]
+    waits: list[WaitOut]
+    length: float = Field(description="path length, metres")
+    duration: float = Field(description="arrival time at the goal, seconds")
+    lower_bound: float | None = Field(description="shortest static length / speed, seconds, where known")
+    compute_ms: float = Field(description="planning wall time, milliseconds")
+    alternatives: list[AlternativeOut]
+    stats: dict[str, int] = Field(description="search statistics (expansions, visibility checks, ...)")
+    request_id: str | None = Field(None, description="echoed from the request")
+
+
+class ErrorBody(BaseModel):
+    """What went wrong, for machines (``code``, ``obstacle``, ``field``) and people (``message``)."""
+
+    model_config = _out
+    code: ErrorCode
+    message: str
+    obstacle: str | None = Field(description="the obstacle at fault, where there is one")
+    field: str | None = Field(
+        description="JSON path of the offending field (``obstacles[2].shape.radius``), where there is one"
+    )
+
+
+class ErrorDocument(BaseModel):
+    """An error; ``status`` is ``"no_path"`` for a valid environment without a plan, else ``"error"``."""
+
+    model_config = _out
+    status: Literal["error", "no_path"]
+    error: ErrorBody
+    request_id: str | None = Field(None, description="echoed from the request, where it could be read")
+
+
+PlanResponse = Annotated[PlanDocument | ErrorDocument, Field(discriminator="status")]
+"""The document of one planning request: a plan, ``no_path``, or an error."""
+
+
+class BatchDocument(BaseModel):
+    """The results of a batch, in request order; each is what ``POST /v1/plan`` would have said."""
+
+    model_config = _out
+    status: Literal["ok"]
+    results: list[PlanResponse]
+
+
+class HealthDocument(BaseModel):
+    """The process is alive and serving."""
+
+    model_config = _out
+    status: Literal["ok"]
+
+
+class ReadyDocument(BaseModel):
+    """Whether the service can plan; ``checks`` says ``"ok"`` or what is missing, per component."""
+
+    model_config = _out
+    status: Literal["ready", "not_ready"]
+    checks: dict[str, str]

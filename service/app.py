@@ -1,0 +1,178 @@
+"""The FastAPI app factory and its lifespan.
+
+``create_app(settings)`` wires the routes (:mod:`service.http`), the exception handlers that turn
+every failure into an error document from the one table (:mod:`service.errors`) — so no input gets
+a stack trace, a module path or a bare framework error — the ASGI middleware (load shedding, body
+limit, request log, metrics) and CORS where configured. The lifespan warms the planners up once and
+then reports ready.
+
+uvicorn builds it with ``factory=True`` (``service.app:create_app``), in each worker process.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import anyio.to_thread
+from fastapi import FastAPI, Request, Response
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.models import Example
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+import planner
+from schemas.convert import error_document
+
+from .errors import (
+    HTTP_STATUS_CODES,
+    MalformedBody,
+    ServiceError,
+    Unauthorized,
+    error_outcome,
+    from_validation_errors,
+    request_id_of,
+)
+from .http import Readiness, ServiceState, build_router, document_response
+from .metrics import Metrics
+from .middleware import ServiceMiddleware
+from .settings import Settings, get_settings
+
+__all__ = ["create_app", "load_examples", "BUNDLED_EXAMPLES"]
+
+logger = logging.getLogger(__name__)
+
+BUNDLED_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+"""The repository's scenario files; absent in an installed wheel, where /docs simply has none."""
+
+_MAX_SUMMARY = 120
+
+
+def load_examples(folder: Path | None = None) -> dict[str, Example]:
+    """OpenAPI example objects of the scenario files in ``folder`` (a scenario posts as it is).
+
+    Robust by design: a missing folder gives none, an unreadable or non-object file is skipped with
+    a warning, so documentation can never stop the service from starting.
+    """
+    folder = folder or BUNDLED_EXAMPLES
+    if not folder.is_dir():
+        return {}
+    examples: dict[str, Example] = {}
+    for path in sorted(folder.glob("*.json")):
+        try:
+            document = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            logger.warning("skipping example %s: %s", path.name, exc)
+            continue
+        if not isinstance(document, dict):
+            logger.warning("skipping example %s: not a JSON object", path.name)
+            continue
+        summary = str(document.get("description") or path.stem)
+        if len(summary) > _MAX_SUMMARY:
+            summary = summary[: _MAX_SUMMARY - 1] + "…"
+        examples[path.stem] = Example(summary=summary, value=document)
+    return examples
+
+
+def _warm_up(readiness: Readiness) -> None:
+    """Import both planners and plan a trivial scene with each, so the first request pays nothing.
+
+    A failure is logged and leaves the service alive but not ready (``/readyz`` says why).
+    """
+    env = planner.Environment(
+        planner.Robot(radius=0.2, clearance=0.1, speed=1.0), start=(0.0, 0.0), goal=(1.0, 1.0)
+    )
+    try:
+        for algorithm in planner.ALGORITHMS:
+            planner.plan(env, algorithm=algorithm)  # imports the planner module on first use
+    except Exception as exc:
+        logger.warning("planner not ready: %s: %s", type(exc).__name__, exc)
+        logger.debug("planner warm-up failed", exc_info=exc)
+        readiness.checks["planner"] = f"unavailable ({type(exc).__name__})"
+    else:
+        readiness.checks["planner"] = "ok"
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    state: ServiceState = app.state.detour
+    # Planning holds the GIL: threads beyond a few do not plan faster, they time-slice, so every
+    # plan takes longer in wall time and budgets run out under load. A few threads still keep one
+    # slow plan from stalling the fast ones; the other requests wait in line, budgets not started.
+    # Only the planning endpoints are plain ``def``, so only they use this pool.
+    anyio.to_thread.current_default_thread_limiter().total_tokens = state.settings.planning_threads
+    await anyio.to_thread.run_sync(_warm_up, state.readiness)
+    try:
+        yield
+    finally:
+        state.metrics.close()
+
+
+def _install_exception_handlers(app: FastAPI) -> None:
+    """Every failure as an error document; the status and code come from the error table."""
+
+    async def on_validation(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, RequestValidationError)
+        error = from_validation_errors(exc.errors(), prefix=1)  # drop FastAPI's leading "body"
+        return document_response(*error_outcome(error, request_id=request_id_of(exc.body)))
+
+    async def on_service_error(request: Request, exc: Exception) -> Response:
+        headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorized) else None
+        return document_response(*error_outcome(exc), headers=headers)
+
+    async def on_http_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, StarletteHTTPException)
+        if exc.status_code == 400:  # FastAPI could not parse the body (e.g. nested too deeply)
+            return document_response(*error_outcome(MalformedBody("the body could not be parsed as JSON")))
+        status = exc.status_code
+        code = HTTP_STATUS_CODES.get(status, "internal" if status >= 500 else "invalid")
+        return document_response(status, error_document(code, str(exc.detail)), headers=exc.headers)
+
+    async def on_exception(request: Request, exc: Exception) -> Response:
+        return document_response(*error_outcome(exc))  # logs the traceback; the body names nothing
+
+    app.add_exception_handler(RequestValidationError, on_validation)
+    app.add_exception_handler(ServiceError, on_service_error)
+    app.add_exception_handler(StarletteHTTPException, on_http_error)
+    app.add_exception_handler(Exception, on_exception)
+
+
+def _version() -> str:
+    try:
+        return version("detour")
+    except PackageNotFoundError:
+        return "0"
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The Detour HTTP service for ``settings`` (default: :func:`service.settings.get_settings`)."""
+    settings = settings or get_settings()
+    metrics = Metrics()
+    app = FastAPI(
+        title="Detour",
+        version=_version(),
+        summary="Path planning for disc robots among static and moving obstacles",
+        lifespan=_lifespan,
+        redoc_url=None,
+    )
+    app.state.detour = ServiceState(settings=settings, metrics=metrics)
+    app.include_router(build_router(load_examples(settings.examples_dir)))
+    _install_exception_handlers(app)
+    app.add_middleware(
+        ServiceMiddleware,
+        max_body_bytes=settings.max_body_bytes,
+        max_in_flight=settings.max_in_flight,
+        metrics=metrics,
+    )
+    if settings.cors_origins:  # added last, so outermost: even a 413 carries the CORS headers
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(settings.cors_origins),
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+    return app

@@ -1,0 +1,264 @@
+"""The ``detour`` command: ``plan``, ``compare`` and ``serve``.
+
+``detour plan SCENARIO.json`` prints the very document ``POST /v1/plan`` would answer (it goes
+through the same core), to stdout or to ``-o FILE``; on failure that document is the error document,
+and one human line goes to stderr. Exit status: 0 plan, 1 ``no_path``, 2 bad input (``invalid``,
+``start_blocked``, ``goal_blocked``, ``too_large``, an unreadable file), 3 ``timeout``, 4 an
+internal error.
+
+``detour compare SCENARIO.json`` plans with both planners and prints them side by side.
+
+``detour serve`` runs uvicorn with the app factory; its flags override the ``DETOUR_*`` environment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import logging
+import os
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pydantic_core
+from pydantic import ValidationError
+
+from . import core
+from .errors import InvalidRequest, MalformedBody, error_outcome
+from .settings import Settings, get_settings
+
+__all__ = ["main", "build_parser", "plan_file", "exit_code", "EXIT_CODES"]
+
+EXIT_CODES = {
+    "no_path": 1,
+    "invalid": 2,
+    "start_blocked": 2,
+    "goal_blocked": 2,
+    "too_large": 2,
+    "timeout": 3,
+}
+"""Exit status by ``error.code``; 0 for a plan, 4 for anything else (an internal error)."""
+
+EXIT_INTERNAL = 4
+
+COMPARED = (("visibility", "exact"), ("direction", "box"))
+
+
+def exit_code(document: dict[str, Any]) -> int:
+    """The exit status for a response document."""
+    error = document.get("error")
+    if error is None:
+        return 0
+    return EXIT_CODES.get(str(error.get("code")), EXIT_INTERNAL)
+
+
+def plan_file(
+    path: Path,
+    *,
+    algorithm: str | None = None,
+    envelope: str | None = None,
+    time_budget_ms: int | None = None,
+    settings: Settings | None = None,
+) -> core.Outcome:
+    """Plan the scenario file at ``path``; options given here replace the file's ``planner`` ones."""
+    try:
+        obj = pydantic_core.from_json(path.read_bytes())
+    except OSError as exc:
+        return core.Outcome(*error_outcome(InvalidRequest(f"cannot read {path}: {exc.strerror or exc}")))
+    except ValueError as exc:
+        return core.Outcome(*error_outcome(MalformedBody(f"{path} is not valid JSON: {exc}")))
+    if isinstance(obj, dict):
+        options = obj.get("planner")
+        options = dict(options) if isinstance(options, dict) else {}
+        flags = {"algorithm": algorithm, "envelope": envelope, "time_budget_ms": time_budget_ms}
+        options.update({k: v for k, v in flags.items() if v is not None})
+        if options:
+            obj["planner"] = options
+    return core.handle_plan_object(obj, settings=settings)
+
+
+def _write(document: dict[str, Any], output: Path | None) -> None:
+    text = core.dump_document(document, indent=2).decode() + "\n"
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        output.write_text(text, encoding="utf-8")
+
+
+def _summary(document: dict[str, Any]) -> str:
+    error = document.get("error")
+    if error is None:
+        return (
+            f"plan ({document['algorithm']}, {document['envelope']}): {document['length']:.3f} m, "
+            f"arrival {document['duration']:.3f} s, {len(document['waits'])} waits, "
+            f"{document['compute_ms']:.2f} ms"
+        )
+    obstacle = f" (obstacle {error['obstacle']!r})" if error.get("obstacle") else ""
+    return f"{error['code']}: {error['message']}{obstacle}"
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    outcome = plan_file(
+        args.scenario, algorithm=args.algorithm, envelope=args.envelope, time_budget_ms=args.time_budget_ms
+    )
+    try:
+        _write(outcome.document, args.output)
+    except OSError as exc:
+        print(f"detour: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    code = exit_code(outcome.document)
+    if code != 0:
+        print(f"detour: {_summary(outcome.document)}", file=sys.stderr)
+    elif args.output is not None:
+        print(f"detour: {_summary(outcome.document)} -> {args.output}", file=sys.stderr)
+    return code
+
+
+def compare_rows(path: Path, *, time_budget_ms: int | None = None) -> list[tuple[str, str, dict[str, Any]]]:
+    """``(algorithm, envelope, document)`` for each planner of :data:`COMPARED`."""
+    return [
+        (
+            algorithm,
+            envelope,
+            plan_file(path, algorithm=algorithm, envelope=envelope, time_budget_ms=time_budget_ms).document,
+        )
+        for algorithm, envelope in COMPARED
+    ]
+
+
+def format_comparison(rows: Sequence[tuple[str, str, dict[str, Any]]]) -> str:
+    """The rows as a text table: length, arrival, waits and compute time per planner."""
+    header = ("planner", "envelope", "status", "length m", "arrival s", "waits", "compute ms")
+    table = [header]
+    for algorithm, envelope, doc in rows:
+        if doc.get("error") is None:
+            table.append(
+                (
+                    algorithm,
+                    envelope,
+                    "ok",
+                    f"{doc['length']:.3f}",
+                    f"{doc['duration']:.3f}",
+                    str(len(doc["waits"])),
+                    f"{doc['compute_ms']:.2f}",
+                )
+            )
+        else:
+            table.append((algorithm, envelope, str(doc["error"]["code"]), "-", "-", "-", "-"))
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    lines = []
+    for row in table:
+        cells = [
+            c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths, strict=True))
+        ]
+        lines.append("  ".join(cells).rstrip())
+    return "\n".join(lines)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    rows = compare_rows(args.scenario, time_budget_ms=args.time_budget_ms)
+    print(format_comparison(rows))
+    for algorithm, _, doc in rows:
+        if doc.get("error") is not None:
+            print(f"detour: {algorithm}: {_summary(doc)}", file=sys.stderr)
+    return max(exit_code(doc) for _, _, doc in rows)
+
+
+def _log_config(level: str) -> dict[str, Any]:
+    """uvicorn's logging config, plus the service's and planner's loggers on the same handler."""
+    import uvicorn.config
+
+    config: dict[str, Any] = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
+    for name in ("service", "planner"):
+        config["loggers"][name] = {"handlers": ["default"], "level": level.upper(), "propagate": False}
+    return config
+
+
+@contextmanager
+def _multiprocess_metrics(workers: int) -> Iterator[None]:
+    """With several workers, a shared directory for their metrics (see :mod:`service.metrics`)."""
+    if workers == 1 or os.environ.get("PROMETHEUS_MULTIPROC_DIR"):
+        yield
+        return
+    with tempfile.TemporaryDirectory(prefix="detour-metrics-") as folder:
+        os.environ["PROMETHEUS_MULTIPROC_DIR"] = folder
+        try:
+            yield
+        finally:
+            del os.environ["PROMETHEUS_MULTIPROC_DIR"]
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    # Flags become DETOUR_* variables: uvicorn's worker processes build their own app from the
+    # environment, so that is the one way to hand them the same settings.
+    flags = {"host": args.host, "port": args.port, "workers": args.workers, "log_level": args.log_level}
+    for name, value in flags.items():
+        if value is not None:
+            os.environ[f"DETOUR_{name.upper()}"] = str(value)
+    # Zenoh flags (the adapter is a later issue) belong here, written the same way into
+    # DETOUR_ZENOH__ENABLED / __MODE / __LISTEN / __CONNECT / __PREFIX / __CONFIG_FILE.
+    get_settings.cache_clear()
+    try:
+        settings = get_settings()
+    except ValidationError as exc:
+        print(f"detour: invalid settings: {exc}", file=sys.stderr)
+        return 2
+    import uvicorn
+
+    with _multiprocess_metrics(settings.workers):
+        uvicorn.run(
+            "service.app:create_app",
+            factory=True,
+            host=settings.host,
+            port=settings.port,
+            workers=settings.workers,
+            log_level=settings.log_level,
+            log_config=_log_config(settings.log_level),
+            access_log=False,  # the service logs each request itself, with the plan's compute time
+            server_header=False,
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``detour``."""
+    parser = argparse.ArgumentParser(prog="detour", description="Path planning for disc robots.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    plan = commands.add_parser("plan", help="plan one scenario file and print the plan document")
+    plan.add_argument("scenario", type=Path, metavar="SCENARIO.json")
+    plan.add_argument("--algorithm", choices=("visibility", "direction"))
+    plan.add_argument("--envelope", choices=("exact", "box"))
+    plan.add_argument("--time-budget-ms", type=int, metavar="N")
+    plan.add_argument(
+        "-o", "--output", type=Path, metavar="FILE", help="write the document here, not to stdout"
+    )
+    plan.set_defaults(run=_cmd_plan)
+
+    compare = commands.add_parser("compare", help="plan with both planners and compare them")
+    compare.add_argument("scenario", type=Path, metavar="SCENARIO.json")
+    compare.add_argument("--time-budget-ms", type=int, metavar="N")
+    compare.set_defaults(run=_cmd_compare)
+
+    serve = commands.add_parser("serve", help="run the HTTP service (flags override DETOUR_* variables)")
+    serve.add_argument("--host", help="default 127.0.0.1 (loopback only)")
+    serve.add_argument("--port", type=int, help="default 8000")
+    serve.add_argument("--workers", type=int, help="worker processes, default 1")
+    serve.add_argument("--log-level", choices=("critical", "error", "warning", "info", "debug"))
+    # Zenoh flags go into their own group here (later issue): --zenoh, --zenoh-mode, --zenoh-listen,
+    # --zenoh-connect, --zenoh-prefix, --zenoh-config.
+    serve.set_defaults(run=_cmd_serve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``detour`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    if args.command != "serve":
+        logging.basicConfig(level=logging.WARNING, format="detour: %(levelname)s: %(name)s: %(message)s")
+    status: int = args.run(args)
+    return status

@@ -1,0 +1,227 @@
+"""The transport-agnostic core: a planning request in, a status and a response document out.
+
+HTTP (:mod:`service.http`), the CLI and the Zenoh adapter all call these functions, so every
+transport validates, limits, plans and renders errors the same way. Nothing here knows a web
+framework. The functions never raise: every failure becomes an error document through the one error
+table (:mod:`service.errors`).
+
+Layers, outermost first::
+
+    handle_plan_bytes / handle_batch_bytes   bytes -> (status, bytes)      the Zenoh payload path
+    handle_plan_object / handle_batch        JSON value -> Outcome         batch items, the CLI
+    handle_plan                              validated PlanRequest -> Outcome   HTTP after FastAPI
+
+Documents are plain JSON values; :func:`dump_document` writes them with pydantic's serialiser.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol
+
+import pydantic_core
+from pydantic import ValidationError
+
+import planner
+from schemas.convert import plan_document, to_environment
+from schemas.environment import BatchRequest, PlanRequest, PolygonIn
+
+from .errors import (
+    InvalidRequest,
+    MalformedBody,
+    TooLarge,
+    error_outcome,
+    from_validation_errors,
+    request_id_of,
+)
+from .settings import Settings, get_settings
+
+__all__ = [
+    "Outcome",
+    "PlanObserver",
+    "handle_plan",
+    "handle_plan_object",
+    "handle_plan_bytes",
+    "handle_batch",
+    "handle_batch_bytes",
+    "check_limits",
+    "budget_seconds",
+    "dump_document",
+]
+
+
+class Outcome(NamedTuple):
+    """A status (HTTP's; Zenoh replies with an error when it is not 200) and the document."""
+
+    status: int
+    document: dict[str, Any]
+
+
+class PlanObserver(Protocol):
+    """Told about every call of the planner (for metrics); must be cheap and never raise."""
+
+    def planned(self, algorithm: str, seconds: float, code: str) -> None: ...
+
+
+def dump_document(document: dict[str, Any], *, indent: int | None = None) -> bytes:
+    """The document as JSON bytes.
+
+    pydantic-core's serialiser, in Rust; non-finite floats (which the documents do not contain)
+    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``.
+    """
+    return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
+
+
+def check_limits(request: PlanRequest, settings: Settings) -> None:
+    """Raise :class:`TooLarge` if the environment is beyond this server's configured size limits.
+
+    The schema's own caps are hard limits of the format; these are the operator's, usually smaller.
+    """
+    n = len(request.obstacles)
+    if n > settings.max_obstacles:
+        raise TooLarge(
+            f"obstacles: {n} obstacles exceed this server's limit of {settings.max_obstacles}",
+            field="obstacles",
+        )
+    for i, obstacle in enumerate(request.obstacles):
+        shape = obstacle.shape
+        if isinstance(shape, PolygonIn) and len(shape.points) > settings.max_polygon_points:
+            field = f"obstacles[{i}].shape.points"
+            raise TooLarge(
+                f"{field}: {len(shape.points)} points exceed this server's limit of "
+                f"{settings.max_polygon_points}",
+                field=field,
+            )
+
+
+def budget_seconds(request: PlanRequest, settings: Settings) -> float:
+    """The planning time budget of ``request``: its own, or the server's default; at most the cap."""
+    options = request.planner
+    if "time_budget_ms" in options.model_fields_set:
+        ms = options.time_budget_ms
+        if ms > settings.max_time_budget_ms:
+            raise InvalidRequest(
+                f"planner.time_budget_ms: {ms} ms is more than this server allows "
+                f"({settings.max_time_budget_ms} ms)",
+                field="planner.time_budget_ms",
+            )
+    else:
+        ms = settings.default_time_budget_ms
+    return ms / 1000.0
+
+
+def handle_plan(
+    request: PlanRequest, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> Outcome:
+    """Plan one validated request.
+
+    Returns
+    -------
+    Outcome
+        ``200`` with a plan (``status: "ok"``) or with ``no_path``; otherwise the error table's
+        status with an error document. ``request_id`` is echoed in either.
+    """
+    settings = settings or get_settings()
+    rid = request.request_id
+    options = request.planner
+    try:
+        check_limits(request, settings)
+        budget = budget_seconds(request, settings)
+        env = to_environment(request)
+    except Exception as exc:  # every failure is a document; the table decides which
+        return Outcome(*error_outcome(exc, request_id=rid))
+    started = time.perf_counter()
+    seconds = 0.0
+    try:
+        try:
+            result = planner.plan(
+                env, algorithm=options.algorithm, envelope=options.envelope, time_budget=budget
+            )
+        finally:
+            seconds = time.perf_counter() - started
+        document = plan_document(result, request_id=rid)
+        if not (math.isfinite(document["length"]) and math.isfinite(document["duration"])):
+            # any NaN or infinity in a waypoint reaches one of the two; JSON cannot carry them
+            raise ArithmeticError("the planner returned a plan with non-finite numbers")
+        outcome = Outcome(200, document)
+    except Exception as exc:
+        outcome = Outcome(*error_outcome(exc, request_id=rid))
+    if observer is not None:
+        error = outcome.document.get("error")
+        observer.planned(options.algorithm, seconds, "ok" if error is None else str(error["code"]))
+    return outcome
+
+
+def handle_plan_object(
+    obj: Any, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> Outcome:
+    """Validate a parsed JSON value as a :class:`PlanRequest`, then :func:`handle_plan` it."""
+    try:
+        request = PlanRequest.model_validate(obj)
+    except ValidationError as exc:
+        return Outcome(*error_outcome(from_validation_errors(exc.errors()), request_id=request_id_of(obj)))
+    return handle_plan(request, settings=settings, observer=observer)
+
+
+def _parse(payload: bytes, settings: Settings) -> Any:
+    """The JSON value of a payload within the body limit; raises a :class:`ServiceError`."""
+    if len(payload) > settings.max_body_bytes:
+        raise TooLarge(
+            f"the body has {len(payload)} bytes; this server accepts at most {settings.max_body_bytes}"
+        )
+    try:
+        return pydantic_core.from_json(payload)
+    except ValueError as exc:  # includes the parser's nesting limit: deep junk fails here, cheaply
+        raise MalformedBody(f"the body is not valid JSON: {exc}") from None
+
+
+def handle_plan_bytes(
+    payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> tuple[int, bytes]:
+    """The pure ``bytes -> bytes`` step of a message transport: parse, validate, plan, serialise."""
+    settings = settings or get_settings()
+    try:
+        obj = _parse(payload, settings)
+    except Exception as exc:
+        status, document = error_outcome(exc)
+        return status, dump_document(document)
+    outcome = handle_plan_object(obj, settings=settings, observer=observer)
+    return outcome.status, dump_document(outcome.document)
+
+
+def handle_batch(
+    items: Sequence[Any], *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> Outcome:
+    """Plan each raw item independently, in order; one bad item fails alone.
+
+    Returns ``200`` with ``{"status": "ok", "results": [...]}``, each result what
+    :func:`handle_plan_object` gives for that item, or ``413`` for more items than ``max_batch``.
+    """
+    settings = settings or get_settings()
+    if len(items) > settings.max_batch:
+        exc = TooLarge(
+            f"requests: {len(items)} requests exceed this server's batch limit of {settings.max_batch}",
+            field="requests",
+        )
+        return Outcome(*error_outcome(exc))
+    results = [handle_plan_object(item, settings=settings, observer=observer).document for item in items]
+    return Outcome(200, {"status": "ok", "results": results})
+
+
+def handle_batch_bytes(
+    payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> tuple[int, bytes]:
+    """:func:`handle_batch` for a raw ``{"requests": [...]}`` payload."""
+    settings = settings or get_settings()
+    try:
+        batch = BatchRequest.model_validate(_parse(payload, settings))
+    except ValidationError as exc:
+        status, document = error_outcome(from_validation_errors(exc.errors()))
+        return status, dump_document(document)
+    except Exception as exc:
+        status, document = error_outcome(exc)
+        return status, dump_document(document)
+    outcome = handle_batch(batch.requests, settings=settings, observer=observer)
+    return outcome.status, dump_document(outcome.document)

@@ -1,0 +1,183 @@
+"""The one error table: every failure a transport can report, as a status and an ``error.code``.
+
+Planner errors (:mod:`planner.errors`) and the transport's own failures (:class:`ServiceError` and
+its subclasses) map to an :class:`ErrorKind`, looked up along ``type(exc).__mro__`` so that a new
+subclass inherits its parent's row (as Starlette looks up exception handlers). HTTP uses the status
+as the response status; the Zenoh adapter sends the same document with ``reply_err`` whenever the
+status is not 200. Nothing else in the service decides a status or a code.
+
+Unknown exceptions are a bug: they are logged with their traceback and answered with a generic
+``internal`` error that names no module, path or value.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import planner
+from schemas.convert import error_document, json_path
+
+__all__ = [
+    "ErrorKind",
+    "ERROR_TABLE",
+    "HTTP_STATUS_CODES",
+    "ServiceError",
+    "MalformedBody",
+    "InvalidRequest",
+    "TooLarge",
+    "Unauthorized",
+    "Overloaded",
+    "lookup",
+    "error_outcome",
+    "from_validation_errors",
+    "request_id_of",
+]
+
+logger = logging.getLogger(__name__)
+
+INTERNAL_MESSAGE = "internal error; the server has logged it"
+
+
+class ServiceError(Exception):
+    """A failure of the request itself, found by a transport or the core before planning."""
+
+    def __init__(self, message: str, *, field: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.field = field
+
+
+class MalformedBody(ServiceError):
+    """The body is not JSON (or nests too deeply to parse)."""
+
+
+class InvalidRequest(ServiceError):
+    """The body is JSON but not a valid request; ``field`` is the JSON path at fault."""
+
+
+class TooLarge(ServiceError):
+    """The body, the environment or the batch is beyond this server's configured limits."""
+
+
+class Unauthorized(ServiceError):
+    """A bearer token is required and the request did not carry the right one."""
+
+
+class Overloaded(ServiceError):
+    """More requests in flight than this process accepts; retry shortly."""
+
+
+@dataclass(frozen=True, slots=True)
+class ErrorKind:
+    """One row of the table: the HTTP status and the wire ``error.code``."""
+
+    status: int
+    code: str
+
+
+ERROR_TABLE: Mapping[type[BaseException], ErrorKind] = MappingProxyType(
+    {
+        planner.InvalidEnvironment: ErrorKind(422, "invalid"),
+        planner.StartBlocked: ErrorKind(422, "start_blocked"),
+        planner.GoalBlocked: ErrorKind(422, "goal_blocked"),
+        # A valid environment without a plan is an answer, not a client fault.
+        planner.NoPath: ErrorKind(200, "no_path"),
+        planner.BudgetExceeded: ErrorKind(503, "timeout"),
+        # A PlannerError subclass nobody has mapped yet is the server's problem, not the client's.
+        planner.PlannerError: ErrorKind(500, "internal"),
+        MalformedBody: ErrorKind(422, "invalid"),
+        InvalidRequest: ErrorKind(422, "invalid"),
+        TooLarge: ErrorKind(413, "too_large"),
+        Unauthorized: ErrorKind(401, "unauthorized"),
+        Overloaded: ErrorKind(503, "overloaded"),
+        ServiceError: ErrorKind(422, "invalid"),
+        Exception: ErrorKind(500, "internal"),
+    }
+)
+
+HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
+    {
+        400: "invalid",
+        401: "unauthorized",
+        404: "not_found",
+        405: "method_not_allowed",
+        413: "too_large",
+        422: "invalid",
+    }
+)
+"""``error.code`` of a status the web framework raises by itself (an unknown path, a wrong method)."""
+
+# pydantic error types that mean "too many items": a size limit, so 413 rather than 422, where they
+# concern the parts that make an environment expensive.
+_SIZE_ERRORS = frozenset({"too_long"})
+_SIZED_KEYS = frozenset({"obstacles", "points", "path", "requests"})
+
+
+def lookup(exc: BaseException) -> ErrorKind:
+    """The table's row for ``exc``: its class's, or the nearest base class's."""
+    for cls in type(exc).__mro__:
+        kind = ERROR_TABLE.get(cls)
+        if kind is not None:
+            return kind
+    return ErrorKind(500, "internal")  # a BaseException that is no Exception: never in practice
+
+
+def error_outcome(exc: BaseException, *, request_id: str | None = None) -> tuple[int, dict[str, Any]]:
+    """The status and error document for ``exc``.
+
+    Planner errors carry their obstacle and field; service errors their field; anything else is
+    logged with its traceback and rendered as a generic ``internal`` error.
+    """
+    kind = lookup(exc)
+    obstacle: str | None = None
+    field: str | None = None
+    if isinstance(exc, planner.PlannerError) and kind.code != "internal":
+        message, obstacle, field = exc.message, exc.obstacle_id, exc.field
+    elif isinstance(exc, ServiceError):
+        message, field = exc.message, exc.field
+    else:
+        logger.error("internal error while handling a request", exc_info=exc)
+        message = INTERNAL_MESSAGE
+    return kind.status, error_document(
+        kind.code, message, obstacle=obstacle, field=field, request_id=request_id
+    )
+
+
+def from_validation_errors(errors: Sequence[Mapping[str, Any]], *, prefix: int = 0) -> ServiceError:
+    """The service error for a list of pydantic errors (``ValidationError.errors()``).
+
+    The first error decides: ``json_invalid`` is a malformed body; too many obstacles, polygon or
+    path points, or batch items are :class:`TooLarge`; anything else is :class:`InvalidRequest`
+    naming the JSON path. ``prefix`` location parts are dropped first (FastAPI's ``"body"``).
+    Input values are never echoed: a body may hold anything.
+    """
+    if not errors:
+        return InvalidRequest("invalid request")
+    first = errors[0]
+    kind = str(first.get("type", ""))
+    loc = tuple(first.get("loc", ()))[prefix:]
+    message = str(first.get("msg", "invalid value")).removeprefix("Value error, ")
+    if kind == "json_invalid":
+        detail = (first.get("ctx") or {}).get("error", message)
+        where = f" at character {loc[0]}" if loc and isinstance(loc[0], int) else ""
+        return MalformedBody(f"the body is not valid JSON{where}: {detail}")
+    field = json_path(loc)
+    if field is None and kind == "missing":
+        message = "a JSON request body is required"
+    text = f"{field}: {message}" if field else message
+    if kind in _SIZE_ERRORS and loc and isinstance(loc[-1], str) and loc[-1] in _SIZED_KEYS:
+        return TooLarge(text, field=field)
+    return InvalidRequest(text, field=field)
+
+
+def request_id_of(obj: Any) -> str | None:
+    """The ``request_id`` of a raw request object, if it has a usable one (to echo it in an error)."""
+    if isinstance(obj, Mapping):
+        rid = obj.get("request_id")
+        if isinstance(rid, str) and len(rid) <= 200:
+            return rid
+    return None

@@ -1,0 +1,167 @@
+"""The HTTP transport: FastAPI routes over :mod:`service.core`.
+
+``POST /v1/plan`` and ``POST /v1/plan/batch`` (bearer token when configured), ``GET /healthz``,
+``/readyz`` and ``/metrics`` (always open). The planning endpoints are the only plain ``def`` ones:
+FastAPI runs them in its thread pool (``planning_threads`` per process, see :mod:`service.app`), so
+a plan never blocks the event loop and one slow plan does not stall the fast ones.
+
+Endpoints return a ready :class:`~starlette.responses.Response` with the document serialised once
+by :func:`service.core.dump_document`; ``response_model``/``responses`` are there for OpenAPI, not
+to validate each response again (the test suite and the fuzzer check the documents against them).
+"""
+
+# No ``from __future__ import annotations`` here: FastAPI reads the endpoints' annotations at run
+# time, and ``plan``'s refers to a local of ``build_router``.
+import hmac
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Depends, Request, Response
+from fastapi.openapi.models import Example
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from schemas.environment import BatchRequest, PlanRequest
+from schemas.plan import BatchDocument, ErrorDocument, HealthDocument, PlanResponse, ReadyDocument
+
+from . import core
+from .errors import Unauthorized
+from .metrics import CONTENT_TYPE, Metrics
+from .settings import Settings
+
+__all__ = ["ServiceState", "Readiness", "build_router", "document_response", "service_state"]
+
+
+@dataclass
+class Readiness:
+    """Per component, ``"ok"`` or why not; ready when every check is ok (and there is one)."""
+
+    checks: dict[str, str] = field(default_factory=lambda: {"planner": "starting"})
+
+    @property
+    def ready(self) -> bool:
+        return bool(self.checks) and all(v == "ok" for v in self.checks.values())
+
+
+@dataclass
+class ServiceState:
+    """What the routes need of their app, kept on ``app.state.detour``."""
+
+    settings: Settings
+    metrics: Metrics
+    readiness: Readiness = field(default_factory=Readiness)
+
+
+def service_state(request: Request) -> ServiceState:
+    state: ServiceState = request.app.state.detour
+    return state
+
+
+def document_response(
+    status: int, document: dict[str, Any], headers: Mapping[str, str] | None = None
+) -> Response:
+    """A JSON response of a document, serialised once by pydantic-core."""
+    return Response(core.dump_document(document), status, headers, media_type="application/json")
+
+
+_bearer = HTTPBearer(auto_error=False, description="the server's DETOUR_API_TOKEN, where it has one")
+
+
+async def require_token(
+    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> None:
+    """Refuse a ``/v1`` request without the configured bearer token (compared in constant time)."""
+    token = service_state(request).settings.api_token
+    if token is None:
+        return
+    given = credentials.credentials if credentials is not None else ""
+    if not hmac.compare_digest(given.encode(), token.get_secret_value().encode()):
+        raise Unauthorized("this server needs 'Authorization: Bearer <token>'")
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    descriptions = {
+        401: "no or wrong bearer token (only when the server has one)",
+        413: "body, environment or batch beyond this server's limits (`too_large`)",
+        422: "malformed request (`invalid`, with `field`), or `start_blocked` / `goal_blocked`",
+        500: "a bug (`internal`); never expected, logged by the server",
+        503: "the planning time budget ran out (`timeout`), or the server is busy (`overloaded`)",
+    }
+    return {s: {"model": ErrorDocument, "description": descriptions[s]} for s in statuses}
+
+
+def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
+    """The service's routes; ``examples`` (OpenAPI example objects) document ``POST /v1/plan``."""
+    router = APIRouter()
+    v1 = APIRouter(prefix="/v1", dependencies=[Depends(require_token)], tags=["planning"])
+    plan_body = Body(openapi_examples=dict(examples)) if examples else Body()
+
+    @v1.post(
+        "/plan",
+        response_model=PlanResponse,
+        responses=_errors(401, 413, 422, 500, 503),
+        summary="Plan a path for one environment",
+        description="200 answers a plan (`status: ok`) or `status: no_path` when the environment is "
+        "valid but no plan exists.",
+    )
+    def plan(body: Annotated[PlanRequest, plan_body], request: Request) -> Response:
+        state = service_state(request)
+        outcome = core.handle_plan(body, settings=state.settings, observer=state.metrics)
+        compute = outcome.document.get("compute_ms")
+        if compute is not None:
+            request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)
+        return document_response(*outcome)
+
+    @v1.post(
+        "/plan/batch",
+        response_model=BatchDocument,
+        responses=_errors(401, 413, 422, 500),
+        summary="Plan many environments, each independently",
+        description="Results come in request order, each what `POST /v1/plan` would have answered "
+        "(a failing item fails alone). 413 for more items than the server's batch limit.",
+    )
+    def plan_batch(body: BatchRequest, request: Request) -> Response:
+        state = service_state(request)
+        outcome = core.handle_batch(body.requests, settings=state.settings, observer=state.metrics)
+        results = outcome.document.get("results", [])
+        compute = sum(float(r.get("compute_ms", 0.0)) for r in results)
+        request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)
+        return document_response(*outcome)
+
+    @router.get("/healthz", response_model=HealthDocument, tags=["operations"], summary="Alive")
+    async def healthz() -> Response:
+        return document_response(200, {"status": "ok"})
+
+    @router.get(
+        "/readyz",
+        response_model=ReadyDocument,
+        responses={503: {"model": ReadyDocument, "description": "not ready (yet)"}},
+        tags=["operations"],
+        summary="Ready to plan",
+    )
+    async def readyz(request: Request) -> Response:
+        readiness = service_state(request).readiness
+        status = "ready" if readiness.ready else "not_ready"
+        return document_response(
+            200 if readiness.ready else 503, {"status": status, "checks": dict(readiness.checks)}
+        )
+
+    @router.get(
+        "/metrics",
+        response_class=Response,
+        responses={
+            200: {
+                "content": {"text/plain": {"schema": {"type": "string"}}},
+                "description": "Prometheus text format",
+            }
+        },
+        tags=["operations"],
+        summary="Prometheus metrics",
+    )
+    async def metrics(request: Request) -> Response:
+        # async: rendering is quick (a few small files under several workers), and it must not
+        # queue behind plans for a planning thread
+        return Response(service_state(request).metrics.render(), media_type=CONTENT_TYPE)
+
+    router.include_router(v1)
+    return router

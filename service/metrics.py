@@ -1,0 +1,81 @@
+"""Prometheus metrics of one app: requests, planning time, in-flight requests.
+
+Each app gets its own registry, so tests can build many apps in one process. Under
+``detour serve --workers N`` (N > 1) the CLI sets ``PROMETHEUS_MULTIPROC_DIR`` before the workers
+start; each worker then writes its values to files there and ``/metrics`` (whichever worker answers)
+reports the sum over all of them through prometheus-client's multiprocess collector.
+"""
+
+from __future__ import annotations
+
+import os
+
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    Histogram,
+    generate_latest,
+)
+from prometheus_client.multiprocess import MultiProcessCollector, mark_process_dead
+
+__all__ = ["Metrics", "CONTENT_TYPE"]
+
+CONTENT_TYPE = CONTENT_TYPE_LATEST
+
+# Planning takes ~1 ms for a small scene and up to the budget (default 1 s, at most 10 s).
+_PLAN_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+
+class Metrics:
+    """The service's metrics; also the :class:`service.core.PlanObserver` of the HTTP transport."""
+
+    def __init__(self) -> None:
+        self.multiprocess_dir = os.environ.get("PROMETHEUS_MULTIPROC_DIR") or None
+        self.registry = CollectorRegistry(auto_describe=True)
+        self.requests = Counter(
+            "detour_http_requests",
+            "HTTP requests by route template and status",
+            ["endpoint", "status"],
+            registry=self.registry,
+        )
+        self.in_flight = Gauge(
+            "detour_http_in_flight",
+            "HTTP requests being handled",
+            registry=self.registry,
+            multiprocess_mode="livesum",
+        )
+        self.plan_seconds = Histogram(
+            "detour_plan_seconds",
+            "wall time of planner calls by algorithm",
+            ["algorithm"],
+            buckets=_PLAN_BUCKETS,
+            registry=self.registry,
+        )
+        self.plans = Counter(
+            "detour_plans",
+            "planner calls by algorithm and outcome code ('ok' or the error code)",
+            ["algorithm", "code"],
+            registry=self.registry,
+        )
+        if self.multiprocess_dir is None:
+            self._exposition = self.registry
+        else:
+            self._exposition = CollectorRegistry()
+            # prometheus-client's multiprocess module has no annotations
+            MultiProcessCollector(self._exposition, path=self.multiprocess_dir)  # type: ignore[no-untyped-call]
+
+    def planned(self, algorithm: str, seconds: float, code: str) -> None:
+        """Record one planner call."""
+        self.plan_seconds.labels(algorithm).observe(seconds)
+        self.plans.labels(algorithm, code).inc()
+
+    def render(self) -> bytes:
+        """The Prometheus text exposition of every worker's metrics."""
+        return generate_latest(self._exposition)
+
+    def close(self) -> None:
+        """Drop this process's live gauges from the shared directory (on worker shutdown)."""
+        if self.multiprocess_dir is not None:
+            mark_process_dead(os.getpid(), self.multiprocess_dir)  # type: ignore[no-untyped-call]

@@ -1,0 +1,160 @@
+"""The service's one ASGI middleware: load shedding, the body-size limit, request logs and metrics.
+
+Pure ASGI rather than Starlette's ``BaseHTTPMiddleware``: it costs a few microseconds a request and
+does not wrap the response stream. In order, for each HTTP request:
+
+1. more than ``max_in_flight`` requests in this process: ``503 overloaded`` at once for a ``/v1``
+   route (health, readiness and metrics always answer, so a busy server is not taken for a dead one);
+2. a declared ``Content-Length`` beyond ``max_body_bytes``: ``413 too_large`` without reading the
+   body; an undeclared (chunked) body is read up to the limit and then refused the same way, or
+   handed on whole — so nothing behind this ever holds more than the limit;
+3. one log record per request (method, path, status, duration ms, plan compute ms), and the request
+   counter by route template (never the raw path, whose values a client chooses) and status.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .core import dump_document
+from .errors import Overloaded, ServiceError, TooLarge, error_outcome
+from .metrics import Metrics
+
+__all__ = ["ServiceMiddleware", "COMPUTE_MS_KEY"]
+
+logger = logging.getLogger(__name__)
+
+COMPUTE_MS_KEY = "compute_ms"
+"""Key in the request's ``state`` where endpoints leave the planner's compute time for the log."""
+
+_BODY_METHODS = frozenset({"POST", "PUT", "PATCH"})
+
+
+class ServiceMiddleware:
+    """See the module docstring."""
+
+    def __init__(self, app: ASGIApp, *, max_body_bytes: int, max_in_flight: int, metrics: Metrics) -> None:
+        self.app = app
+        self.max_body_bytes = max_body_bytes
+        self.max_in_flight = max_in_flight
+        self.metrics = metrics
+        self.in_flight = 0
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = time.perf_counter()
+        status = 500  # what the log says if the app dies before starting a response
+
+        async def send_and_note(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = int(message["status"])
+            await send(message)
+
+        scope.setdefault("state", {})  # so an endpoint's request.state is this very dict
+        self.in_flight += 1
+        self.metrics.in_flight.inc()
+        try:
+            if self.in_flight > self.max_in_flight and scope["path"].startswith("/v1/"):
+                await _reply(send_and_note, Overloaded("the server is busy; retry shortly"), retry=True)
+            else:
+                body_receive = await self._limited(scope, receive, send_and_note)
+                if body_receive is not None:
+                    await self.app(scope, body_receive, send_and_note)
+        finally:
+            self.in_flight -= 1
+            self.metrics.in_flight.dec()
+            self._record(scope, status, time.perf_counter() - started)
+
+    async def _limited(self, scope: Scope, receive: Receive, send: Send) -> Receive | None:
+        """A ``receive`` that replays the whole body, or ``None`` after refusing it with 413."""
+        if scope["method"] not in _BODY_METHODS:
+            return receive
+        declared = _content_length(scope)
+        if declared is not None and declared > self.max_body_bytes:
+            await _reply(send, self._too_large(declared))
+            return None
+        chunks: list[bytes] = []
+        size = 0
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":  # the client went away: let the app see that
+                return _replay([message], receive)
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_body_bytes:
+                await _reply(send, self._too_large(None))
+                return None
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        return _replay([{"type": "http.request", "body": body, "more_body": False}], receive)
+
+    def _too_large(self, size: int | None) -> TooLarge:
+        what = f"{size} bytes" if size is not None else "more bytes"
+        return TooLarge(f"the body has {what}; this server accepts at most {self.max_body_bytes}")
+
+    def _record(self, scope: Scope, status: int, seconds: float) -> None:
+        route = scope.get("route")
+        endpoint = getattr(route, "path", None) or "unmatched"
+        self.metrics.requests.labels(endpoint, str(status)).inc()
+        state: dict[str, Any] = scope.get("state") or {}
+        compute_ms = state.get(COMPUTE_MS_KEY)
+        duration_ms = seconds * 1000.0
+        plan = f" (plan {compute_ms:.2f} ms)" if isinstance(compute_ms, float) else ""
+        logger.info(
+            "%s %s %d %.2f ms%s",
+            scope["method"],
+            scope["path"],
+            status,
+            duration_ms,
+            plan,
+            extra={
+                "method": scope["method"],
+                "path": scope["path"],
+                "status": status,
+                "duration_ms": round(duration_ms, 3),
+                "compute_ms": compute_ms,
+            },
+        )
+
+
+def _content_length(scope: Scope) -> int | None:
+    for name, value in scope["headers"]:
+        if name == b"content-length":
+            try:
+                return int(value)
+            except ValueError:
+                return None
+    return None
+
+
+def _replay(messages: list[Message], receive: Receive) -> Receive:
+    """``receive`` that gives ``messages`` first, then defers to the real one (for disconnects)."""
+    pending = list(messages)
+
+    async def replay() -> Message:
+        if pending:
+            return pending.pop(0)
+        return await receive()
+
+    return replay
+
+
+async def _reply(send: Send, exc: ServiceError, *, retry: bool = False) -> None:
+    status, document = error_outcome(exc)
+    body = dump_document(document)
+    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    if retry:
+        headers.append((b"retry-after", b"1"))
+    else:  # the unread rest of the body makes the connection useless
+        headers.append((b"connection", b"close"))
+    await send({"type": "http.response.start", "status": status, "headers": headers})
+    await send({"type": "http.response.body", "body": body})

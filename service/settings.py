@@ -1,0 +1,103 @@
+"""Service settings: one pydantic-settings model, read from ``DETOUR_*`` environment variables.
+
+Built lazily by :func:`get_settings` (never at import time, so tests and the CLI can change the
+environment first), and overridable: :func:`service.app.create_app` takes a ``Settings``; the CLI's
+``detour serve`` flags override the environment (they are written back into it so that uvicorn's
+worker processes, which build their own app, see them too).
+
+Names: ``DETOUR_PORT=9000``, ``DETOUR_API_TOKEN=...``, ``DETOUR_CORS_ORIGINS=https://a,https://b``
+(commas or a JSON list), nested Zenoh settings with a double underscore: ``DETOUR_ZENOH__MODE=client``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+from schemas.environment import DEFAULT_LIMITS, MAX_BATCH
+
+__all__ = ["Settings", "ZenohSettings", "get_settings"]
+
+LogLevel = Literal["critical", "error", "warning", "info", "debug"]
+
+# Lists from the environment: "a,b" or a JSON list; NoDecode stops pydantic-settings from insisting
+# on JSON.
+CommaList = Annotated[list[str], NoDecode]
+
+
+def _split(value: Any) -> Any:
+    if isinstance(value, str):
+        text = value.strip()
+        if text.startswith("["):
+            import json
+
+            return json.loads(text)
+        return [item.strip() for item in text.split(",") if item.strip()]
+    return value
+
+
+class ZenohSettings(BaseModel):
+    """The Zenoh transport (its adapter is a later issue; the settings are fixed here already)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    enabled: bool = False
+    mode: Literal["peer", "client"] = "peer"
+    listen: CommaList = Field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    connect: CommaList = Field(default_factory=list)
+    prefix: str = Field("detour", min_length=1, description="key expression prefix of the queryables")
+    config_file: Path | None = None
+
+    _lists = field_validator("listen", "connect", mode="before")(_split)
+
+
+class Settings(BaseSettings):
+    """Everything the service can be told. Defaults are safe: loopback only, no CORS, no token."""
+
+    model_config = SettingsConfigDict(
+        env_prefix="DETOUR_",
+        env_nested_delimiter="__",
+        extra="forbid",
+        frozen=True,
+    )
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    workers: int = Field(1, ge=1, le=64)
+    log_level: LogLevel = "info"
+    api_token: SecretStr | None = Field(
+        None, description="when set, every /v1 route needs 'Authorization: Bearer <token>'"
+    )
+    cors_origins: CommaList = Field(default_factory=list)
+
+    max_body_bytes: int = Field(2_000_000, ge=1)
+    max_obstacles: int = Field(10_000, ge=0, le=DEFAULT_LIMITS.max_obstacles)
+    max_polygon_points: int = Field(10_000, ge=3, le=DEFAULT_LIMITS.max_polygon_points)
+    max_batch: int = Field(100, ge=1, le=MAX_BATCH)
+    default_time_budget_ms: int = Field(1_000, ge=1, description="when a request names none")
+    max_time_budget_ms: int = Field(10_000, ge=1, description="the most a request may ask for")
+    max_in_flight: int = Field(
+        512, ge=1, description="per process; beyond it requests get 503 'overloaded' at once"
+    )
+    planning_threads: int = Field(
+        4,
+        ge=1,
+        le=256,
+        description="plans run at once per process; the rest queue (their budget not yet running)",
+    )
+
+    examples_dir: Path | None = Field(
+        None, description="scenario files shown as request examples in /docs; default: the bundled ones"
+    )
+    zenoh: ZenohSettings = Field(default_factory=ZenohSettings)
+
+    _lists = field_validator("cors_origins", mode="before")(_split)
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process's settings, read from the environment on first use (``cache_clear()`` to re-read)."""
+    return Settings()

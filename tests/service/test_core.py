@@ -1,0 +1,243 @@
+"""The transport-agnostic core: bytes in, status and bytes out; limits, budgets, batches, observers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+import planner
+from schemas.environment import PlanRequest
+from service import core
+from service.errors import INTERNAL_MESSAGE
+from service.settings import Settings
+from tests.scenarios import load_document, load_environment
+
+from .helpers import assert_error, assert_valid_plan, error_body
+
+SMALL: dict[str, Any] = {
+    "robot": {"radius": 0.2, "clearance": 0.1, "speed": 0.5},
+    "start": [0, 0],
+    "goal": [4, 0],
+    "obstacles": [{"id": "box", "shape": {"type": "rectangle", "min": [1.8, -0.5], "max": [2.2, 0.5]}}],
+}
+
+
+def _bytes(payload: bytes, **settings: Any) -> tuple[int, dict[str, Any]]:
+    status, body = core.handle_plan_bytes(payload, settings=Settings(**settings))
+    document: dict[str, Any] = json.loads(body)
+    return status, document
+
+
+def _polygon(n: int) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads(json.dumps(SMALL))
+    doc["obstacles"] = [
+        {"id": "p", "shape": {"type": "polygon", "points": [[10 + i * 1e-3, 10 + (i % 2)] for i in range(n)]}}
+    ]
+    return doc
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, float, str]] = []
+
+    def planned(self, algorithm: str, seconds: float, code: str) -> None:
+        self.calls.append((algorithm, seconds, code))
+
+
+@pytest.mark.parametrize(
+    ("payload", "field"),
+    [
+        (b"{", None),
+        (b"", None),
+        (b"\xff\xfe{}", None),
+        (b"[" * 100_000, None),  # deeply nested junk: the parser's nesting limit, not a crash
+        (b'{"a": ' * 50_000 + b"1" + b"}" * 50_000, None),
+        (b"[1, 2, 3]", None),
+        (b"null", None),
+        (b'{"robot": {"radius": NaN, "speed": 1}, "start": [0, 0], "goal": [1, 1]}', "robot.radius"),
+        (b'{"robot": {"radius": 1, "speed": Infinity}, "start": [0, 0], "goal": [1, 1]}', "robot.speed"),
+        (b'{"robot": {"radius": 1, "speed": 1}, "start": [1e400, 0], "goal": [1, 1]}', "start[0]"),
+        (
+            b'{"robot": {"radius": 1, "speed": 1}, "start": [1' + b"0" * 400 + b', 0], "goal": [1, 1]}',
+            "start[0]",
+        ),
+        (
+            b'{"robot": {"radius": 1, "speed": 1}, "start": [0, 0], "goal": [1, 1], '
+            b'"planner": {"time_budget_ms": 1' + b"0" * 30 + b"}}",
+            "planner.time_budget_ms",
+        ),
+    ],
+)
+def test_malformed_payloads_are_invalid(payload: bytes, field: str | None) -> None:
+    status, doc = _bytes(payload)
+    assert status == 422
+    assert_error(doc, "invalid", field=field)
+
+
+def test_a_body_beyond_the_limit_is_too_large() -> None:
+    status, doc = _bytes(b" " * 101, max_body_bytes=100)
+    assert status == 413
+    assert doc == error_body("too_large", "the body has 101 bytes; this server accepts at most 100")
+
+
+def million_point_polygon() -> bytes:
+    """A 10^6-point polygon request (~8 MB), built as bytes (a dict of it takes seconds)."""
+    points = b",".join(b"[%d,%d]" % (i, i % 2) for i in range(1_000_000))
+    return (
+        b'{"robot": {"radius": 0.2, "speed": 0.5}, "start": [-5, -5], "goal": [-5, 5], '
+        b'"obstacles": [{"id": "p", "shape": {"type": "polygon", "points": [' + points + b"]}}]}"
+    )
+
+
+def test_a_million_point_polygon_is_refused_by_the_body_limit() -> None:
+    status, doc = _bytes(million_point_polygon())
+    assert status == 413
+    assert_error(doc, "too_large")
+
+
+def test_more_points_than_the_format_allows_is_too_large() -> None:
+    payload = json.dumps(_polygon(10_001)).encode()
+    status, doc = _bytes(payload)
+    assert status == 413
+    assert_error(doc, "too_large", field="obstacles[0].shape.points")
+
+
+def test_configured_limits_are_413_naming_the_field() -> None:
+    settings = Settings(max_obstacles=2, max_polygon_points=10)
+    many = json.loads(json.dumps(SMALL))
+    many["obstacles"] = [
+        {"id": f"o{i}", "shape": {"type": "circle", "center": [10, 10 + i], "radius": 0.1}} for i in range(3)
+    ]
+    outcome = core.handle_plan(PlanRequest.model_validate(many), settings=settings)
+    assert outcome.status == 413
+    assert outcome.document == error_body(
+        "too_large", "obstacles: 3 obstacles exceed this server's limit of 2", field="obstacles"
+    )
+    outcome = core.handle_plan(PlanRequest.model_validate(_polygon(11)), settings=settings)
+    assert outcome.status == 413
+    assert_error(outcome.document, "too_large", field="obstacles[0].shape.points")
+
+
+def test_budget_defaults_to_the_servers_and_is_capped() -> None:
+    settings = Settings(default_time_budget_ms=250, max_time_budget_ms=2000)
+    assert core.budget_seconds(PlanRequest.model_validate(SMALL), settings) == 0.25
+    own = PlanRequest.model_validate({**SMALL, "planner": {"time_budget_ms": 1500}})
+    assert core.budget_seconds(own, settings) == 1.5
+    greedy = PlanRequest.model_validate({**SMALL, "planner": {"time_budget_ms": 5000}})
+    outcome = core.handle_plan(greedy, settings=settings)
+    assert outcome.status == 422
+    assert_error(outcome.document, "invalid", field="planner.time_budget_ms")
+
+
+def test_blocked_start_is_reported_before_planning() -> None:
+    doc = load_document("edge-start-blocked")
+    outcome = core.handle_plan_object(doc, settings=Settings())
+    assert outcome.status == 422
+    assert_error(
+        outcome.document, "start_blocked", obstacle=outcome.document["error"]["obstacle"], field="start"
+    )
+    assert outcome.document["error"]["obstacle"] in {o["id"] for o in doc["obstacles"]}
+
+
+def test_request_id_is_echoed_in_errors() -> None:
+    outcome = core.handle_plan_object({**SMALL, "robot": {"radius": -1, "speed": 1}, "request_id": "r-9"})
+    assert outcome.status == 422
+    assert_error(outcome.document, "invalid", field="robot.radius", request_id="r-9")
+
+
+def test_internal_errors_leak_nothing(planner_raising: Callable[[BaseException], None]) -> None:
+    planner_raising(RuntimeError("boom in /work/main/planner/visibility.py"))
+    status, doc = _bytes(json.dumps(SMALL).encode())
+    assert status == 500
+    assert doc == error_body("internal", INTERNAL_MESSAGE)
+
+
+def test_a_non_finite_plan_is_an_internal_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    import numpy as np
+
+    from planner.model import Plan
+
+    def plan(env: Any, **kwargs: Any) -> Plan:
+        return Plan(np.array([[0.0, 0.0, 0.0], [4.0, 0.0, np.inf]]), (), "visibility", "exact")
+
+    monkeypatch.setattr(planner, "plan", plan)
+    outcome = core.handle_plan_object(SMALL, settings=Settings())
+    assert outcome == (500, error_body("internal", INTERNAL_MESSAGE))
+
+
+def test_budget_exceeded_is_503_timeout(planner_raising: Callable[[BaseException], None]) -> None:
+    planner_raising(planner.BudgetExceeded("planning exceeded its time budget of 0.001 s"))
+    recorder = Recorder()
+    outcome = core.handle_plan_object(SMALL, settings=Settings(), observer=recorder)
+    assert outcome == (503, error_body("timeout", "planning exceeded its time budget of 0.001 s"))
+    assert [(a, c) for a, _, c in recorder.calls] == [("visibility", "timeout")]
+
+
+def test_batch_over_the_limit_is_413() -> None:
+    outcome = core.handle_batch([SMALL] * 3, settings=Settings(max_batch=2))
+    assert outcome.status == 413
+    assert_error(outcome.document, "too_large", field="requests")
+
+
+def test_batch_bytes_rejects_a_malformed_envelope() -> None:
+    status, body = core.handle_batch_bytes(b'{"requests": 5}', settings=Settings())
+    assert status == 422
+    assert_error(json.loads(body), "invalid", field="requests")
+    status, body = core.handle_batch_bytes(b"{", settings=Settings())
+    assert status == 422
+
+
+def test_schemas_and_core_import_no_web_framework() -> None:
+    """Layering: the core is transport-agnostic, so Zenoh can use it without FastAPI."""
+    code = (
+        "import sys, schemas.environment, schemas.plan, schemas.convert, service.core, service.errors; "
+        "print(sorted(m for m in ('fastapi', 'starlette', 'uvicorn', 'zenoh') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip() == "[]"
+
+
+# --- with the real planners -------------------------------------------------------------------
+
+
+def test_plan_bytes_plans_a_scenario() -> None:
+    recorder = Recorder()
+    status, body = core.handle_plan_bytes(
+        json.dumps(load_document("paper-static")).encode(), settings=Settings(), observer=recorder
+    )
+    assert status == 200
+    assert_valid_plan(load_environment("paper-static"), json.loads(body))
+    assert [(a, c) for a, _, c in recorder.calls] == [("visibility", "ok")]
+
+
+def test_real_budget_runs_out_on_a_big_scene() -> None:
+    doc = {**load_document("scale-1000"), "planner": {"time_budget_ms": 1}}
+    outcome = core.handle_plan_object(doc, settings=Settings())
+    assert outcome.status == 503
+    assert_error(outcome.document, "timeout")
+
+
+def test_batch_mixes_good_and_bad_items_in_order() -> None:
+    good = load_document("paper-static")
+    items: list[Any] = [
+        {**good, "request_id": "good"},
+        {**SMALL, "robot": {"radius": 0, "speed": 1}, "request_id": "bad"},
+        load_document("edge-start-blocked"),
+        42,
+        {**load_document("edge-goal-walled"), "request_id": "walled"},
+    ]
+    outcome = core.handle_batch(items, settings=Settings())
+    assert outcome.status == 200
+    results = outcome.document["results"]
+    assert [r["status"] for r in results] == ["ok", "error", "error", "error", "no_path"]
+    assert results[0]["request_id"] == "good"
+    assert_error(results[1], "invalid", field="robot.radius", request_id="bad")
+    assert results[2]["error"]["code"] == "start_blocked"
+    assert_error(results[3], "invalid")
+    assert results[4]["error"]["code"] == "no_path" and results[4]["request_id"] == "walled"
+    assert_valid_plan(load_environment("paper-static"), results[0])

@@ -1,0 +1,488 @@
+"""Every HTTP endpoint and every error code, with exact statuses and bodies (FastAPI's TestClient)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from starlette.types import Message, Receive, Scope, Send
+
+import planner
+from schemas.plan import ErrorDocument, ReadyDocument
+from service.errors import INTERNAL_MESSAGE
+from service.metrics import Metrics
+from service.middleware import ServiceMiddleware
+from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
+
+from .conftest import MakeClient
+from .helpers import PLANNING_HEADERS, assert_error, assert_valid_plan, error_body
+from .test_core import SMALL, million_point_polygon
+
+# --- health, readiness, metrics, docs ---------------------------------------------------------
+
+
+def test_healthz(client: TestClient) -> None:
+    response = client.get("/healthz")
+    assert (response.status_code, response.json()) == (200, {"status": "ok"})
+
+
+def test_readyz_is_ready_once_the_planners_have_warmed_up(client: TestClient) -> None:
+    response = client.get("/readyz")
+    assert (response.status_code, response.json()) == (200, {"status": "ready", "checks": {"planner": "ok"}})
+
+
+def test_readyz_says_why_it_is_not_ready(
+    make_client: MakeClient, planner_raising: Callable[[BaseException], None]
+) -> None:
+    planner_raising(ImportError("no planner"))
+    response = make_client().get("/readyz")
+    assert response.status_code == 503
+    assert response.json() == {"status": "not_ready", "checks": {"planner": "unavailable (ImportError)"}}
+    ReadyDocument.model_validate(response.json())
+
+
+def test_metrics_count_requests_by_route_and_plans_by_algorithm(client: TestClient) -> None:
+    client.get("/healthz")
+    client.get("/no/such/path/42")
+    client.post("/v1/plan", json=load_document("edge-start-blocked"))
+    response = client.get("/metrics")
+    assert response.status_code == 200
+    assert response.headers["content-type"].startswith("text/plain")
+    text = response.text
+    assert 'detour_http_requests_total{endpoint="/healthz",status="200"} 1.0' in text
+    assert 'detour_http_requests_total{endpoint="unmatched",status="404"} 1.0' in text  # not the raw path
+    assert 'detour_http_requests_total{endpoint="/v1/plan",status="422"} 1.0' in text
+    assert 'detour_plans_total{algorithm="visibility",code="start_blocked"} 1.0' in text
+    assert 'detour_plan_seconds_count{algorithm="visibility"} 1.0' in text
+    assert "detour_http_in_flight 1.0" in text  # the /metrics request itself
+
+
+def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    assert set(spec["paths"]) == {"/v1/plan", "/v1/plan/batch", "/healthz", "/readyz", "/metrics"}
+    body = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]
+    assert set(body["examples"]) == set(SCENARIO_NAMES)
+    assert body["examples"]["paper-static"]["value"] == load_document("paper-static")
+    responses = spec["paths"]["/v1/plan"]["post"]["responses"]
+    assert set(responses) == {"200", "401", "413", "422", "500", "503"}
+    assert responses["422"]["content"]["application/json"]["schema"] == {
+        "$ref": "#/components/schemas/ErrorDocument"
+    }
+    assert "bearer" in json.dumps(spec["components"]["securitySchemes"]).lower()
+    assert client.get("/docs").status_code == 200
+
+
+def test_examples_are_optional_and_robust(make_client: MakeClient, tmp_path: Path) -> None:
+    absent = make_client(examples_dir=tmp_path / "absent").get("/openapi.json").json()
+    assert "examples" not in absent["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]
+    (tmp_path / "broken.json").write_text("{")
+    (tmp_path / "list.json").write_text("[]")
+    (tmp_path / "ok.json").write_text(json.dumps(SMALL))
+    spec = make_client(examples_dir=tmp_path).get("/openapi.json").json()
+    examples = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]["examples"]
+    assert set(examples) == {"ok"}
+
+
+# --- POST /v1/plan: the error contract --------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({**SMALL, "robot": {"radius": -1, "speed": 1}}, "robot.radius"),
+        (
+            {**SMALL, "obstacles": [{"id": "c", "shape": {"type": "circle", "center": [9, 9], "radius": 0}}]},
+            "obstacles[0].shape.radius",
+        ),
+        ({**SMALL, "obstacles": [{"id": "c", "shape": {"type": "hexagon"}}]}, "obstacles[0].shape"),
+        (
+            {
+                **SMALL,
+                "obstacles": [
+                    {
+                        "id": "c",
+                        "shape": {"type": "circle", "center": [9, 9], "radius": 1},
+                        "motion": {"path": [[1, 1]], "speed": -2},
+                    }
+                ],
+            },
+            "obstacles[0].motion.speed",
+        ),
+        ({**SMALL, "goal": [1]}, "goal[1]"),
+        ({**SMALL, "colour": "red"}, "colour"),
+        ({**SMALL, "planner": {"envelope": "blob"}}, "planner.envelope"),
+        ({"start": [0, 0], "goal": [1, 1]}, "robot"),
+        ([1, 2], None),
+        ("just a string", None),
+    ],
+)
+def test_malformed_requests_are_422_invalid_naming_the_field(
+    client: TestClient, body: Any, field: str | None
+) -> None:
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field=field)
+
+
+def test_invalid_body_has_exact_message(client: TestClient) -> None:
+    response = client.post("/v1/plan", json={**SMALL, "robot": {"radius": -1, "speed": 1}})
+    assert response.json() == error_body(
+        "invalid", "robot.radius: Input should be greater than 0", field="robot.radius"
+    )
+
+
+def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> None:
+    bow_tie = {"id": "tie", "shape": {"type": "polygon", "points": [[5, 5], [6, 6], [6, 5], [5, 6]]}}
+    response = client.post("/v1/plan", json={**SMALL, "obstacles": [bow_tie]})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", obstacle="tie", field="obstacles[0].shape")
+    outside = {**SMALL, "workspace": {"min": [1, 1], "max": [9, 9]}}
+    response = client.post("/v1/plan", json=outside)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field="start")
+
+
+@pytest.mark.parametrize(
+    ("payload", "field"),
+    [
+        (b"{", None),
+        (b'{"robot": ', None),
+        (b"[" * 100_000, None),
+        (b"\xff\xfe{}", None),
+        (b'{"robot": {"radius": 1, "speed": 1}, "start": [0, 0], "goal": [1, 1]} trailing', None),
+        (b'{"robot": {"radius": NaN, "speed": 1}, "start": [0, 0], "goal": [1, 1]}', "robot.radius"),
+        (b'{"robot": {"radius": 1, "speed": -Infinity}, "start": [0, 0], "goal": [1, 1]}', "robot.speed"),
+        (b'{"robot": {"radius": 1, "speed": 1}, "start": [1e999, 0], "goal": [1, 1]}', "start[0]"),
+        (
+            b'{"robot": {"radius": 1, "speed": 1}, "start": [' + b"9" * 500 + b', 0], "goal": [1, 1]}',
+            "start[0]",
+        ),
+        (
+            b'{"robot": {"radius": 1, "speed": 1}, "start": [0, 0], "goal": [1, 1], "request_id": '
+            + b"[" * 5000
+            + b"]" * 5000
+            + b"}",
+            None,
+        ),
+    ],
+)
+def test_junk_bodies_are_clean_422s(client: TestClient, payload: bytes, field: str | None) -> None:
+    response = client.post("/v1/plan", content=payload, headers=PLANNING_HEADERS)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field=field)
+
+
+def test_a_body_must_be_json(client: TestClient) -> None:
+    for headers in ({}, {"content-type": "text/plain"}):
+        response = client.post("/v1/plan", content=json.dumps(SMALL), headers=headers)
+        assert response.status_code == 422
+        assert_error(response.json(), "invalid")
+    response = client.post("/v1/plan")
+    assert response.json() == error_body("invalid", "a JSON request body is required")
+
+
+@pytest.mark.parametrize("name", ["edge-start-blocked", "edge-goal-blocked"])
+def test_blocked_start_or_goal_is_422_naming_the_obstacle(client: TestClient, name: str) -> None:
+    doc = load_document(name)
+    response = client.post("/v1/plan", json={**doc, "request_id": name})
+    assert response.status_code == 422
+    body = response.json()
+    code = doc["expect"]["error"]
+    obstacle = body["error"]["obstacle"]
+    assert obstacle in {o["id"] for o in doc["obstacles"]}
+    assert_error(body, code, obstacle=obstacle, field=code.split("_")[0], request_id=name)
+    assert repr(obstacle) in body["error"]["message"]
+
+
+def test_body_beyond_the_limit_is_413(make_client: MakeClient) -> None:
+    client = make_client(max_body_bytes=1000)
+    response = client.post("/v1/plan", content=b" " * 1001, headers=PLANNING_HEADERS)
+    assert response.status_code == 413
+    assert response.json() == error_body(
+        "too_large", "the body has 1001 bytes; this server accepts at most 1000"
+    )
+
+
+def test_a_chunked_body_beyond_the_limit_is_413(make_client: MakeClient) -> None:
+    client = make_client(max_body_bytes=1000)
+
+    def chunks() -> Iterator[bytes]:
+        for _ in range(20):
+            yield b" " * 100
+
+    response = client.post("/v1/plan", content=chunks(), headers=PLANNING_HEADERS)
+    assert response.status_code == 413
+    assert response.json() == error_body(
+        "too_large", "the body has more bytes; this server accepts at most 1000"
+    )
+
+
+def test_a_chunked_body_within_the_limit_is_read_whole(client: TestClient) -> None:
+    payload = json.dumps({**SMALL, "robot": {"radius": -1, "speed": 1}}).encode()
+
+    def chunks() -> Iterator[bytes]:
+        for i in range(0, len(payload), 7):
+            yield payload[i : i + 7]
+
+    response = client.post("/v1/plan", content=chunks(), headers=PLANNING_HEADERS)
+    assert_error(response.json(), "invalid", field="robot.radius")
+
+
+def test_million_point_polygon_is_413(client: TestClient) -> None:
+    response = client.post("/v1/plan", content=million_point_polygon(), headers=PLANNING_HEADERS)
+    assert response.status_code == 413
+    assert_error(response.json(), "too_large")
+
+
+def test_environment_beyond_configured_limits_is_413(make_client: MakeClient) -> None:
+    client = make_client(max_obstacles=1, max_polygon_points=4)
+    two = {**SMALL, "obstacles": [{**SMALL["obstacles"][0], "id": f"box{i}"} for i in range(2)]}
+    response = client.post("/v1/plan", json=two)
+    assert response.status_code == 413
+    assert response.json() == error_body(
+        "too_large", "obstacles: 2 obstacles exceed this server's limit of 1", field="obstacles"
+    )
+    pentagon = {
+        "id": "p",
+        "shape": {"type": "polygon", "points": [[9, 9], [10, 9], [10.5, 10], [10, 11], [9, 11]]},
+    }
+    response = client.post("/v1/plan", json={**SMALL, "obstacles": [pentagon]})
+    assert response.status_code == 413
+    assert_error(response.json(), "too_large", field="obstacles[0].shape.points")
+
+
+def test_more_obstacles_than_the_format_allows_is_413(make_client: MakeClient) -> None:
+    client = make_client(max_body_bytes=10_000_000)
+    circle = {"id": "", "shape": {"type": "circle", "center": [50, 50], "radius": 0.1}}
+    many = {**SMALL, "obstacles": [{**circle, "id": f"c{i}"} for i in range(20_001)]}
+    response = client.post("/v1/plan", json=many)
+    assert response.status_code == 413
+    assert_error(response.json(), "too_large", field="obstacles")
+
+
+def test_budget_beyond_the_servers_cap_is_422(make_client: MakeClient) -> None:
+    client = make_client(max_time_budget_ms=500)
+    response = client.post("/v1/plan", json={**SMALL, "planner": {"time_budget_ms": 501}})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field="planner.time_budget_ms")
+
+
+def test_timeout_is_503(client: TestClient) -> None:
+    response = client.post("/v1/plan", json={**load_document("scale-1000"), "planner": {"time_budget_ms": 1}})
+    assert response.status_code == 503
+    assert_error(response.json(), "timeout")
+
+
+def test_timeout_body_is_exact(client: TestClient, planner_raising: Callable[[BaseException], None]) -> None:
+    planner_raising(planner.BudgetExceeded("planning exceeded its time budget of 0.001 s"))
+    response = client.post("/v1/plan", json={**SMALL, "request_id": "t"})
+    assert response.status_code == 503
+    assert response.json() == error_body(
+        "timeout", "planning exceeded its time budget of 0.001 s", request_id="t"
+    )
+
+
+def test_internal_errors_are_500_without_internals(
+    client: TestClient, planner_raising: Callable[[BaseException], None]
+) -> None:
+    planner_raising(ZeroDivisionError("/work/main/planner/visibility.py: line 12"))
+    response = client.post("/v1/plan", json=SMALL)
+    assert response.status_code == 500
+    assert response.json() == error_body("internal", INTERNAL_MESSAGE)
+    assert "/work" not in response.text and "Traceback" not in response.text
+
+
+def test_no_path_is_200_with_the_error_object(client: TestClient) -> None:
+    response = client.post("/v1/plan", json=load_document("edge-goal-walled"))
+    assert response.status_code == 200
+    assert_error(response.json(), "no_path", obstacle=response.json()["error"]["obstacle"])
+    assert response.json()["status"] == "no_path"
+
+
+def test_a_plan_echoes_its_request_id(client: TestClient) -> None:
+    response = client.post("/v1/plan", json={**load_document("paper-static"), "request_id": "abc"})
+    assert response.status_code == 200
+    assert response.json()["request_id"] == "abc"
+    assert_valid_plan(load_environment("paper-static"), response.json())
+
+
+def test_unknown_routes_and_methods(client: TestClient) -> None:
+    response = client.get("/v2/plan")
+    assert (response.status_code, response.json()) == (404, error_body("not_found", "Not Found"))
+    response = client.get("/v1/plan")
+    assert (response.status_code, response.json()) == (
+        405,
+        error_body("method_not_allowed", "Method Not Allowed"),
+    )
+    ErrorDocument.model_validate(response.json())
+
+
+# --- auth and CORS ----------------------------------------------------------------------------
+
+
+def test_bearer_token_guards_every_v1_route(make_client: MakeClient) -> None:
+    client = make_client(api_token="s3cret")
+    unauthorized = error_body("unauthorized", "this server needs 'Authorization: Bearer <token>'")
+    for headers in (
+        {},
+        {"Authorization": "Bearer wrong"},
+        {"Authorization": "Basic s3cret"},
+        {"Authorization": "s3cret"},
+    ):
+        for path in ("/v1/plan", "/v1/plan/batch"):
+            response = client.post(path, json=SMALL, headers=headers)
+            assert (response.status_code, response.json()) == (401, unauthorized), (path, headers)
+            assert response.headers["www-authenticate"] == "Bearer"
+    ok = {"Authorization": "Bearer s3cret"}
+    response = client.post("/v1/plan", json={**SMALL, "robot": {"radius": -1, "speed": 1}}, headers=ok)
+    assert response.status_code == 422  # past the guard
+    response = client.post("/v1/plan/batch", json={"requests": [42]}, headers=ok)
+    assert response.status_code == 200
+    for path in ("/healthz", "/readyz", "/metrics", "/openapi.json"):
+        assert client.get(path).status_code in (200, 503), path  # open
+
+
+def test_cors_is_off_unless_configured(make_client: MakeClient) -> None:
+    origin = {"Origin": "https://fleet.example"}
+    assert "access-control-allow-origin" not in make_client().get("/healthz", headers=origin).headers
+    client = make_client(cors_origins=["https://fleet.example"])
+    assert (
+        client.get("/healthz", headers=origin).headers["access-control-allow-origin"]
+        == "https://fleet.example"
+    )
+    preflight = client.options(
+        "/v1/plan",
+        headers={
+            **origin,
+            "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "authorization",
+        },
+    )
+    assert preflight.status_code == 200
+    other = client.get("/healthz", headers={"Origin": "https://evil.example"})
+    assert "access-control-allow-origin" not in other.headers
+
+
+# --- batch ------------------------------------------------------------------------------------
+
+
+def test_batch_of_failures_keeps_order_and_ids(client: TestClient) -> None:
+    items = [
+        {**SMALL, "robot": {"radius": 0, "speed": 1}, "request_id": "a"},
+        load_document("edge-goal-blocked"),
+        "junk",
+        {
+            **SMALL,
+            "obstacles": [
+                {"id": "t", "shape": {"type": "polygon", "points": [[5, 5], [6, 6], [6, 5], [5, 6]]}}
+            ],
+        },
+    ]
+    response = client.post("/v1/plan/batch", json={"requests": items})
+    assert response.status_code == 200
+    results = response.json()["results"]
+    assert [r["error"]["code"] for r in results] == ["invalid", "goal_blocked", "invalid", "invalid"]
+    assert_error(results[0], "invalid", field="robot.radius", request_id="a")
+    assert_error(results[2], "invalid")
+    assert results[3]["error"]["obstacle"] == "t"
+
+
+def test_batch_mixes_plans_and_failures(client: TestClient) -> None:
+    items = [
+        load_document("paper-static"),
+        {"robot": 1},
+        load_document("edge-goal-walled"),
+        load_document("paper-dynamic"),
+    ]
+    response = client.post("/v1/plan/batch", json={"requests": items})
+    assert response.status_code == 200
+    results = response.json()["results"]
+    assert [r["status"] for r in results] == ["ok", "error", "no_path", "ok"]
+    assert_valid_plan(load_environment("paper-static"), results[0])
+    assert_valid_plan(load_environment("paper-dynamic"), results[3])
+
+
+def test_batch_limits(make_client: MakeClient) -> None:
+    client = make_client(max_batch=2)
+    response = client.post("/v1/plan/batch", json={"requests": [1, 2, 3]})
+    assert response.status_code == 413
+    assert response.json() == error_body(
+        "too_large", "requests: 3 requests exceed this server's batch limit of 2", field="requests"
+    )
+    response = client.post("/v1/plan/batch", json={"requests": []})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field="requests")
+    response = client.post("/v1/plan/batch", json=[SMALL])
+    assert response.status_code == 422
+
+
+# --- middleware: load shedding, log records, in-flight ----------------------------------------
+
+
+def test_overload_is_503_with_retry_after() -> None:
+    async def never(scope: Scope, receive: Receive, send: Send) -> None:
+        raise AssertionError("not reached")
+
+    middleware = ServiceMiddleware(never, max_body_bytes=100, max_in_flight=1, metrics=Metrics())
+    middleware.in_flight = 1  # one request already being handled
+    sent: list[Message] = []
+
+    async def receive() -> Message:
+        return {"type": "http.request", "body": b"", "more_body": False}
+
+    async def send(message: Message) -> None:
+        sent.append(message)
+
+    scope: Scope = {"type": "http", "method": "POST", "path": "/v1/plan", "headers": []}
+    asyncio.run(middleware(scope, receive, send))
+    assert sent[0]["status"] == 503 and (b"retry-after", b"1") in sent[0]["headers"]
+    assert json.loads(sent[1]["body"]) == error_body("overloaded", "the server is busy; retry shortly")
+    assert middleware.in_flight == 1
+
+
+def test_planning_threads_are_limited(make_client: MakeClient) -> None:
+    import anyio.to_thread
+
+    client = make_client(planning_threads=3)
+    tokens = client.portal.call(lambda: anyio.to_thread.current_default_thread_limiter().total_tokens)  # type: ignore[union-attr]
+    assert tokens == 3
+
+
+def test_health_is_never_shed(make_client: MakeClient) -> None:
+    client = make_client(max_in_flight=1)
+    middleware = client.app.middleware_stack  # type: ignore[attr-defined]
+    while not isinstance(middleware, ServiceMiddleware):
+        middleware = middleware.app
+    middleware.in_flight = 5
+    assert client.get("/healthz").status_code == 200
+    response = client.post("/v1/plan", json=SMALL)
+    assert response.status_code == 503
+    assert response.headers["retry-after"] == "1"
+    assert_error(response.json(), "overloaded")
+
+
+def test_each_request_is_logged_once_with_its_figures(
+    client: TestClient, caplog: pytest.LogCaptureFixture
+) -> None:
+    with caplog.at_level(logging.INFO, logger="service.middleware"):
+        client.post("/v1/plan", json=load_document("edge-start-blocked"))
+    records = [r for r in caplog.records if r.name == "service.middleware"]
+    assert len(records) == 1
+    record: Any = records[0]
+    assert (record.method, record.path, record.status) == ("POST", "/v1/plan", 422)
+    assert record.duration_ms > 0
+    assert record.getMessage().startswith("POST /v1/plan 422 ")
+
+
+def test_a_plan_logs_its_compute_time(client: TestClient, caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.INFO, logger="service.middleware"):
+        client.post("/v1/plan", json=load_document("paper-static"))
+    record: Any = next(r for r in caplog.records if r.name == "service.middleware")
+    assert record.status == 200 and isinstance(record.compute_ms, float) and record.compute_ms > 0
+    assert "(plan " in record.getMessage()

@@ -1,0 +1,40 @@
+"""Every scenario file posted as it is: a plan the verifier accepts, ``no_path``, or its expected error."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
+
+from .helpers import assert_error, assert_valid_plan
+
+STATUS = {"invalid": 422, "start_blocked": 422, "goal_blocked": 422}
+
+
+def _check(client: TestClient, name: str, body: dict[str, object]) -> None:
+    document = load_document(name)
+    expect = document.get("expect", {})
+    response = client.post("/v1/plan", json=body)
+    result = response.json()
+    if "error" in expect:
+        assert response.status_code == STATUS[expect["error"]], result
+        assert_error(
+            result, expect["error"], obstacle=result["error"]["obstacle"], field=result["error"]["field"]
+        )
+    elif expect.get("reachable", True):
+        assert response.status_code == 200 and result["status"] == "ok", result
+        assert_valid_plan(load_environment(name), result)
+    else:
+        assert response.status_code == 200 and result["status"] == "no_path", result
+        assert_error(result, "no_path", obstacle=result["error"]["obstacle"], field=result["error"]["field"])
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_scenario_posted_as_is(client: TestClient, name: str) -> None:
+    _check(client, name, load_document(name))
+
+
+@pytest.mark.parametrize("name", [n for n in SCENARIO_NAMES if not n.startswith("scale-")])
+def test_scenario_with_the_papers_planner(client: TestClient, name: str) -> None:
+    _check(client, name, {**load_document(name), "planner": {"algorithm": "direction"}})
