@@ -38,28 +38,45 @@ def check_environment(env: Environment) -> None:
         for name, p in (("start", env.start), ("goal", env.goal)):
             if not ws.contains(p):
                 raise InvalidEnvironment(f"{name} {p} lies outside the workspace", field=name, point=p)
-    for i, obstacle in enumerate(env.obstacles):
-        shape = obstacle.shape
-        if isinstance(shape, Polygon):
-            ring = shapely.Polygon(shape.vertices)
-            if not ring.is_valid or ring.area <= 0:
-                reason = shapely.is_valid_reason(ring)
-                raise InvalidEnvironment(
-                    f"obstacle {obstacle.id!r} is not a simple polygon ({reason})",
-                    obstacle_id=obstacle.id,
-                    field=f"obstacles[{i}].shape",
-                )
-        elif isinstance(shape, Circle) and not shape.radius > 0:
+    polygons = [(i, o) for i, o in enumerate(env.obstacles) if isinstance(o.shape, Polygon)]
+    circles = [(i, o) for i, o in enumerate(env.obstacles) if isinstance(o.shape, Circle)]
+    rings = None
+    if polygons:
+        # One vectorised GEOS call for all polygons: per-obstacle shapely objects cost ~0.1 ms each.
+        coords = np.vstack([o.shape.vertices for _, o in polygons])
+        index = np.repeat(np.arange(len(polygons)), [len(o.shape.vertices) for _, o in polygons])
+        rings = shapely.polygons(shapely.linearrings(coords, indices=index))
+        bad = ~shapely.is_valid(rings) | (shapely.area(rings) <= 0)
+        if bad.any():
+            k = int(np.argmax(bad))
+            i, obstacle = polygons[k]
+            raise InvalidEnvironment(
+                f"obstacle {obstacle.id!r} is not a simple polygon ({shapely.is_valid_reason(rings[k])})",
+                obstacle_id=obstacle.id,
+                field=f"obstacles[{i}].shape.points",
+            )
+    for i, obstacle in circles:
+        if not obstacle.shape.radius > 0:
             raise InvalidEnvironment(
                 f"obstacle {obstacle.id!r} has a non-positive radius",
                 obstacle_id=obstacle.id,
                 field=f"obstacles[{i}].shape.radius",
             )
     limit = robot.safety - TOUCH_TOL
-    start = np.asarray(env.start, dtype=np.float64)
-    goal = np.asarray(env.goal, dtype=np.float64)
-    for obstacle in env.obstacles:
-        d = float(obstacle.shape.distance(start))
+    distances = np.empty((len(env.obstacles), 2))
+    points = shapely.points([env.start, env.goal])
+    if polygons:
+        idx = [i for i, _ in polygons]
+        distances[idx] = shapely.distance(rings[:, None], points[None, :])
+    if circles:
+        idx = [i for i, _ in circles]
+        centres = np.array([o.shape.center for _, o in circles])
+        radii = np.array([o.shape.radius for _, o in circles])
+        ends = np.array([env.start, env.goal], dtype=np.float64)
+        gap = np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]
+        distances[idx] = np.maximum(gap, 0.0)
+    for k, obstacle in enumerate(env.obstacles):
+        d = float(distances[k, 0])
         if d < limit:
             raise StartBlocked(
                 f"start is {d:.6g} m from obstacle {obstacle.id!r}, closer than "
@@ -68,9 +85,9 @@ def check_environment(env: Environment) -> None:
                 point=env.start,
                 field="start",
             )
-    for obstacle in env.static_obstacles:
-        d = float(obstacle.shape.distance(goal))
-        if d < limit:
+    for k, obstacle in enumerate(env.obstacles):
+        d = float(distances[k, 1])
+        if d < limit and not obstacle.is_moving:
             raise GoalBlocked(
                 f"goal is {d:.6g} m from obstacle {obstacle.id!r}, closer than "
                 f"radius + clearance = {robot.safety:g} m",
