@@ -33,14 +33,14 @@ What the paper leaves implicit, done here robustly (each a documented departure)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from .budget import Budget
 from .envelopes import box_envelope
-from .errors import InvalidEnvironment, NoPath
+from .errors import InvalidEnvironment
 from .geometry import Array, as_points, ensure_ccw, orientation, polyline_length, tolerance
 from .model import Alternative, Environment, Obstacle, Plan, Workspace
 
@@ -50,6 +50,7 @@ __all__ = [
     "vertex_signs",
     "pass_through_edges",
     "negotiate",
+    "prepare_direction",
     "plan_direction",
 ]
 
@@ -74,7 +75,6 @@ class BoxMap:
     outlines: tuple[Array, ...]
     workspace: Workspace | None
     tol: float
-    _memo: dict[tuple[float, float, float, float], list[Array]] = field(default_factory=dict, compare=False)
 
     def interfering(self, a: Array, b: Array) -> tuple[np.ndarray, np.ndarray]:
         """Indices of boxes whose interior the segment ``a -> b`` crosses, ordered by entry, and
@@ -205,6 +205,10 @@ def _side_arcs(outline: Array, s: Array, t: Array) -> list[tuple[int, Array]]:
     return arcs
 
 
+Memo = dict[tuple[float, float, float, float], list[Array]]
+"""Negotiations already done in one query, by (s, t); the map itself stays immutable and shared."""
+
+
 def _taut(m: BoxMap, chain: list[Array], budget: Budget) -> list[Array]:
     """Drop vertices whose neighbours see each other without interference."""
     changed = True
@@ -234,25 +238,30 @@ def _dedupe(paths: list[Array]) -> list[Array]:
     return out[:MAX_ALTERNATIVES]
 
 
-def negotiate(m: BoxMap, s: Array, t: Array, budget: Budget, depth: int = MAX_DEPTH) -> list[Array]:
+def negotiate(
+    m: BoxMap, s: Array, t: Array, budget: Budget, depth: int = MAX_DEPTH, memo: Memo | None = None
+) -> list[Array]:
     """Valid alternatives from ``s`` to ``t`` (polylines ``(k, 2)``), shortest first.
 
-    Empty when none is found within ``depth`` nested negotiations.
+    Empty when none is found within ``depth`` nested negotiations. ``memo`` carries the
+    negotiations of one query across its recursion.
     """
+    if memo is None:
+        memo = {}
     s = np.asarray(s, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     key = _key(s, t)
-    if key in m._memo:
-        return m._memo[key]
+    if key in memo:
+        return memo[key]
     budget.check()
     hit, _ = m.interfering(s, t)
     if len(hit) == 0:
         result = [np.array([s, t])]
-        m._memo[key] = result
+        memo[key] = result
         return result
     if depth <= 0:
         return []
-    m._memo[key] = []  # a negotiation that loops back to this line finds nothing new here
+    memo[key] = []  # a negotiation that loops back to this line finds nothing new here
     outline = m.outlines[int(m.cluster[hit[0]])]
     results: list[Array] = []
     for _side, arc in _side_arcs(outline, s, t):
@@ -267,40 +276,31 @@ def negotiate(m: BoxMap, s: Array, t: Array, budget: Budget, depth: int = MAX_DE
         prefix = [s]
         ok = True
         for p, q in zip(chain[:-2], chain[1:-1], strict=True):
-            sub = negotiate(m, p, q, budget, depth - 1)
+            sub = negotiate(m, p, q, budget, depth - 1, memo)
             if not sub:
                 ok = False
                 break
             prefix.extend(sub[0][1:])
         if not ok:
             continue
-        for tail in negotiate(m, chain[-2], t, budget, depth - 1):
+        for tail in negotiate(m, chain[-2], t, budget, depth - 1, memo):
             results.append(np.array([*prefix, *tail[1:]]))
     result = _dedupe(results)
-    m._memo[key] = result
+    memo[key] = result
     return result
 
 
-def static_alternatives(
-    env: Environment, budget: Budget, extra: Sequence[Obstacle] = ()
-) -> tuple[BoxMap, list[Array]]:
-    """Prepare the box map of ``env``'s static obstacles (plus ``extra``) and negotiate start->goal."""
-    tol = tolerance(env.extent)
-    m = prepare_boxes([*env.static_obstacles, *extra], env.robot.safety, env.workspace, tol)
-    start = np.asarray(env.start, dtype=np.float64)
-    goal = np.asarray(env.goal, dtype=np.float64)
-    for name, p in (("start", start), ("goal", goal)):
-        if m.strictly_inside(p):
-            raise NoPath(
-                f"the {name} lies inside an obstacle's amplified bounding box; the direction "
-                "concept cannot leave it (try the visibility planner with exact envelopes)",
-                point=(float(p[0]), float(p[1])),
-            )
-    return m, negotiate(m, start, goal, budget)
+def prepare_direction(env: Environment) -> BoxMap:
+    """The box map of ``env``'s static obstacles, reusable by queries with the same static part."""
+    return prepare_boxes(env.static_obstacles, env.robot.safety, env.workspace, tolerance(env.extent))
 
 
-def plan_direction(env: Environment, *, envelope: str = "box", budget: Budget) -> Plan:
+def plan_direction(
+    env: Environment, *, envelope: str = "box", budget: Budget, static_map: BoxMap | None = None
+) -> Plan:
     """Plan with the paper's direction concept (static) and waiting time concept (moving).
+
+    ``static_map`` is ``prepare_direction(env)``, computed here when not given.
 
     Raises
     ------
@@ -314,7 +314,7 @@ def plan_direction(env: Environment, *, envelope: str = "box", budget: Budget) -
         )
     from .waiting import plan_partially_dynamic
 
-    return plan_partially_dynamic(env, budget)
+    return plan_partially_dynamic(env, budget, static_map or prepare_direction(env))
 
 
 def alternatives_of(paths: Sequence[Array]) -> tuple[Alternative, ...]:

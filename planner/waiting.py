@@ -229,9 +229,12 @@ def _evade_points(p: Array, mv: MovingEnvelope, m: BoxMap, env: Environment, t_a
     return out
 
 
-def plan_partially_dynamic(env: Environment, budget: Budget) -> Plan:
+def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap) -> Plan:
     """The paper's planner (Figure 8): direction concept for static obstacles, waiting time
-    concept for moving ones, with the repairs of the module docstring."""
+    concept for moving ones, with the repairs of the module docstring.
+
+    ``static_map`` holds the boxes of ``env``'s static obstacles (prepared once, reused).
+    """
     tol = tolerance(env.extent)
     speed = env.robot.speed
     start = np.asarray(env.start, dtype=np.float64)
@@ -242,7 +245,11 @@ def plan_partially_dynamic(env: Environment, budget: Budget) -> Plan:
     stats = {"repairs": 0, "paper_timing": 0}
     first_alternatives: list[Array] | None = None
     for _ in range(MAX_REPAIRS + 1):
-        m = prepare_boxes([*env.static_obstacles, *parked], env.robot.safety, env.workspace, tol)
+        m = (
+            prepare_boxes([*env.static_obstacles, *parked], env.robot.safety, env.workspace, tol)
+            if parked
+            else static_map
+        )
         origin = prefix[-1]
         if m.strictly_inside(origin) or m.strictly_inside(goal):
             break
