@@ -31,7 +31,16 @@ from .geometry import Array, clip_convex
 from .model import Environment, Shape
 from .motion import Trajectory
 
-__all__ = ["MovingEnvelope", "Region", "half_planes", "moving_envelopes", "leg_regions", "time_window"]
+__all__ = [
+    "MovingEnvelope",
+    "MovingSet",
+    "Region",
+    "as_moving_set",
+    "half_planes",
+    "moving_envelopes",
+    "leg_regions",
+    "time_window",
+]
 
 INF = math.inf
 
@@ -129,7 +138,63 @@ def _parts(shape: Shape, safety: float, kind: str) -> list[Array]:
     return [np.asarray(p, dtype=np.float64) for p in exact_envelope_parts(shape, safety)]
 
 
-def moving_envelopes(env: Environment, kind: str) -> list[MovingEnvelope]:
+class MovingSet(tuple[MovingEnvelope, ...]):
+    """The moving envelopes of one environment, with every trajectory piece in flat arrays so that
+    "which pieces can come near this box, and when?" is one vectorised test (:meth:`windows`)."""
+
+    owner: np.ndarray
+    t0: Array
+    t1: Array
+    offset: Array
+    velocity: Array
+    lo: Array
+    hi: Array
+
+    def __new__(cls, envelopes: Sequence[MovingEnvelope]) -> MovingSet:
+        self = super().__new__(cls, tuple(envelopes))
+        rows = [(i, p) for i, mv in enumerate(envelopes) for p in mv.trajectory.pieces(0.0, INF)]
+        self.owner = np.array([i for i, _ in rows], dtype=int)
+        self.t0 = np.array([p.t_start for _, p in rows], dtype=np.float64)
+        self.t1 = np.array([p.t_end for _, p in rows], dtype=np.float64)
+        self.offset = np.array([p.offset for _, p in rows], dtype=np.float64).reshape(-1, 2)
+        self.velocity = np.array([p.velocity for _, p in rows], dtype=np.float64).reshape(-1, 2)
+        self.lo = np.array([envelopes[i].lo for i, _ in rows], dtype=np.float64).reshape(-1, 2)
+        self.hi = np.array([envelopes[i].hi for i, _ in rows], dtype=np.float64).reshape(-1, 2)
+        return self
+
+    def windows(
+        self, box_lo: Array, box_hi: Array, t_from: float
+    ) -> list[tuple[MovingEnvelope, Array, Array, float, float]]:
+        """Pieces whose envelope bounding box can overlap ``[box_lo, box_hi]`` after ``t_from``:
+        ``(envelope, offset at ta, velocity, ta, tb)`` with ``[ta, tb]`` the overlap window."""
+        if len(self.t0) == 0:
+            return []
+        start = np.maximum(self.t0, t_from)
+        with np.errstate(invalid="ignore", over="ignore"):
+            off = self.offset + self.velocity * (start - self.t0)[:, None]
+            ta, tb = start.copy(), self.t1.copy()
+            ok = tb >= start
+            for k in range(2):
+                a = box_lo[k] - self.hi[:, k] - off[:, k]
+                b = box_hi[k] - self.lo[:, k] - off[:, k]
+                v = self.velocity[:, k]
+                still = v == 0.0
+                ok &= ~still | ((a <= 0) & (b >= 0))
+                with np.errstate(divide="ignore"):
+                    x = np.where(still, -INF, a / np.where(still, 1.0, v))
+                    y = np.where(still, INF, b / np.where(still, 1.0, v))
+                ta = np.maximum(ta, start + np.minimum(x, y))
+                tb = np.minimum(tb, start + np.maximum(x, y))
+            moving = np.any(self.velocity != 0, axis=1)
+            ok &= np.where(moving, ta < tb, ta <= tb)
+        out = []
+        for j in np.nonzero(ok)[0]:
+            offset_a = self.offset[j] + self.velocity[j] * (ta[j] - self.t0[j])
+            out.append((self[int(self.owner[j])], offset_a, self.velocity[j], float(ta[j]), float(tb[j])))
+        return out
+
+
+def moving_envelopes(env: Environment, kind: str) -> MovingSet:
     """The envelopes of ``env``'s moving obstacles, as convex parts, for envelope ``kind``."""
     out = []
     for o in env.moving_obstacles:
@@ -137,10 +202,8 @@ def moving_envelopes(env: Environment, kind: str) -> list[MovingEnvelope]:
         parts = tuple(_parts(o.shape, env.robot.safety, kind))
         allpts = np.vstack(parts)
         planes = tuple(half_planes(p) for p in parts)
-        out.append(
-            MovingEnvelope(o.id, parts, o.trajectory, allpts.min(axis=0), allpts.max(axis=0), planes)
-        )
-    return out
+        out.append(MovingEnvelope(o.id, parts, o.trajectory, allpts.min(axis=0), allpts.max(axis=0), planes))
+    return MovingSet(out)
 
 
 def time_window(
@@ -167,6 +230,11 @@ def time_window(
     return (t0, t1)
 
 
+def as_moving_set(movers: Sequence[MovingEnvelope]) -> MovingSet:
+    """``movers`` as a :class:`MovingSet` (built once when given a plain sequence)."""
+    return movers if isinstance(movers, MovingSet) else MovingSet(movers)
+
+
 def leg_regions(a: Array, b: Array, movers: Sequence[MovingEnvelope], t_from: float = 0.0) -> list[Region]:
     """All forbidden regions of the leg ``a -> b`` (arc length ``0..|b-a|``) from ``t_from`` on."""
     a = np.asarray(a, dtype=np.float64)
@@ -177,27 +245,17 @@ def leg_regions(a: Array, b: Array, movers: Sequence[MovingEnvelope], t_from: fl
     box_lo = np.minimum(a, b)
     box_hi = np.maximum(a, b)
     regions: list[Region] = []
-    for mv in movers:
-        for piece in mv.trajectory.pieces(t_from, INF):
-            window = time_window(
-                mv.lo, mv.hi, piece.offset, piece.velocity, piece.t_start, piece.t_end, box_lo, box_hi
+    for mv, off_a, velocity, ta, tb in as_moving_set(movers).windows(box_lo, box_hi, t_from):
+        for part, (normals, c) in zip(mv.parts, mv.planes, strict=True):
+            regions.extend(
+                _part_regions(mv.obstacle_id, part, normals, c, a, u, length, off_a, velocity, ta, tb)
             )
-            if window is None:
-                continue
-            ta, tb = window
-            moving = bool(np.any(piece.velocity != 0))
-            if moving and not tb > ta:
-                continue
-            off_a = piece.offset + piece.velocity * (ta - piece.t_start)
-            for normals, c in mv.planes:
-                regions.extend(
-                    _part_regions(mv.obstacle_id, normals, c, a, u, length, off_a, piece.velocity, ta, tb)
-                )
     return regions
 
 
 def _part_regions(
     oid: str,
+    part: Array,
     normals: Array,
     c: Array,
     a: Array,
@@ -224,7 +282,26 @@ def _part_regions(
         if s_hi > s_lo:
             yield Region(oid, "band", s_lo=s_lo, s_hi=s_hi, t_lo=ta, t_hi=tb)
         return
-    # Moving: n . (base + s u - w (t - ta)) < c  ->  (n.u) s - (n.w) t < c - n.base - (n.w) ta
+    det = float(w[0] * u[1] - w[1] * u[0])  # cross(w, u): the map (s, t) -> x is invertible
+    if abs(det) > 1e-6:  # m/s across the leg; slower crossings are clipped plane by plane below
+        # The region is the preimage of the convex part under the affine map
+        # x = base + s u - (t - ta) w: map the part's vertices back, then clip to the leg and the
+        # piece (4 planes instead of one per edge of the part).
+        dx = part[:, 0] - base[0]
+        dy = part[:, 1] - base[1]
+        s_ = (w[0] * dy - w[1] * dx) / det
+        t_ = ta + (u[0] * dy - u[1] * dx) / det
+        if s_.max() <= 0 or s_.min() >= length or t_.max() <= ta or t_.min() >= tb:
+            return
+        poly = np.column_stack([s_, t_])
+        bounds = (((-1.0, 0.0), 0.0), ((1.0, 0.0), length), ((0.0, -1.0), -ta), ((0.0, 1.0), tb))
+        for normal, offset in bounds:
+            poly = clip_convex(poly, np.array(normal), offset)
+            if len(poly) < 3:
+                return
+        yield Region(oid, "poly", poly=poly)
+        return
+    # Moving along the leg: n . (base + s u - w (t - ta)) < c  ->  (n.u) s - (n.w) t < rhs
     poly = np.array([[0.0, ta], [length, ta], [length, tb], [0.0, tb]])
     nu = normals @ u
     nw = normals @ w

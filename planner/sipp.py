@@ -13,9 +13,10 @@ Two layers, both exact in continuous time for obstacles translating piecewise-li
 
 The graph is the static map's convex envelope vertices plus start and goal, and — so that the
 search can go round an obstacle that parks on the path, or step aside from one that drives along
-it — the corners of each relevant moving obstacle's envelope box at its knot times, at its final
-rest, and at a few instants spread over the static plan's duration. The better of the two layers
-is returned, so the arrival is never later than velocity tuning's.
+it — the corners of the envelope box of each moving obstacle that meets the static path, at the
+instants it meets it, at its knots and at rest; each expansion is offered the nearest of those.
+The better of the two layers is returned, so the arrival is never later than velocity tuning's; a
+search that runs out of budget returns velocity tuning's plan.
 
 Notes
 -----
@@ -36,21 +37,41 @@ from .budget import Budget
 from .errors import BudgetExceeded, NoPath
 from .geometry import Array, polyline_length, tolerance
 from .model import Environment, Plan, Wait
-from .regions import MovingEnvelope, moving_envelopes
-from .timing import Chain, ChainLabel, build_chain, safe_intervals, search_chain, standing_intervals, tune_velocity
+from .regions import MovingEnvelope, leg_regions, moving_envelopes
+from .timing import (
+    Chain,
+    ChainLabel,
+    build_chain,
+    safe_intervals,
+    search_chain,
+    standing_intervals,
+    tune_velocity,
+)
 
-__all__ = ["plan_timed", "safe_interval_search"]
+__all__ = ["plan_timed", "safe_interval_search", "side_step_points"]
 
-SAMPLE_INSTANTS = 6
-"""Instants (spread over the static plan's duration) at which moving envelopes give side-step vertices."""
+EXTRA_NEIGHBOURS = 12
+"""Side-step vertices offered to each expansion: the nearest ones (all would make every expansion
+build a chain per side-step vertex)."""
 
 
-def _side_step_points(movers: Sequence[MovingEnvelope], horizon: float, margin: float) -> Array:
+def side_step_points(path: Array, movers: Sequence[MovingEnvelope], margin: float) -> Array:
+    """Corners of the envelope boxes of the moving obstacles that meet ``path``, at the instants
+    they meet it (start, middle and end of each forbidden region), at their knots and at rest."""
     pts = []
-    for mv in movers:
+    by_id = {mv.obstacle_id: mv for mv in movers}
+    instants: dict[str, set[float]] = {}
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        for r in leg_regions(a, b, movers):
+            if r.poly is not None:
+                lo, hi = float(r.poly[:, 1].min()), float(r.poly[:, 1].max())
+            else:
+                lo, hi = r.t_lo, (r.t_lo if not np.isfinite(r.t_hi) else r.t_hi)
+            instants.setdefault(r.obstacle_id, set()).update({lo, 0.5 * (lo + hi), hi})
+    for oid, times in instants.items():
+        mv = by_id[oid]
         traj = mv.trajectory
-        times = {0.0, *[float(t) for t in traj.times]}
-        times.update(horizon * (k + 1) / SAMPLE_INSTANTS for k in range(SAMPLE_INSTANTS))
+        times |= {0.0, *[float(t) for t in traj.times]}
         lo, hi = mv.lo - margin, mv.hi + margin
         corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
         for t in sorted(times):
@@ -61,14 +82,10 @@ def _side_step_points(movers: Sequence[MovingEnvelope], horizon: float, margin: 
 class _Graph:
     """Start, goal, the static map's vertices and side-step vertices, with lazy neighbours."""
 
-    def __init__(self, static_map: Any, start: Array, goal: Array, extra: Array, workspace: Any, tol: float):
+    def __init__(self, static_map: Any, start: Array, goal: Array, extra: Array, workspace: Any):
         self.map = static_map
         base = np.asarray(static_map.vertices, dtype=np.float64).reshape(-1, 2)
-        keep = [
-            p
-            for p in extra
-            if (workspace is None or workspace.contains(p)) and static_map.point_free(p)
-        ]
+        keep = [p for p in extra if (workspace is None or workspace.contains(p)) and static_map.point_free(p)]
         self.n_static = len(base)
         self.points = np.vstack([start[None, :], goal[None, :], base, np.array(keep).reshape(-1, 2)])
         self.extra_ids = np.arange(2 + self.n_static, len(self.points))
@@ -84,11 +101,13 @@ class _Graph:
         else:
             static = [2 + int(j) for j in self.map.visible_from(p)]
         out = [j for j in static if j != i]
-        for j in (1, *self.extra_ids.tolist()):
+        extras = self.extra_ids[self.extra_ids != i]
+        if len(extras):
+            d = np.hypot(*(self.points[extras] - p).T)
+            extras = extras[np.argsort(d, kind="stable")[:EXTRA_NEIGHBOURS]]
+        for j in (1, *extras.tolist()):
             if j != i and self.map.segment_free(p, self.points[j]):
                 out.append(int(j))
-        if i in self.extra_ids or i == 0:
-            pass
         self._nbrs[i] = out
         return out
 
@@ -100,8 +119,12 @@ def safe_interval_search(
     extra: Array,
     budget: Budget,
     tol: float,
+    upper: float = np.inf,
 ) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
     """SIPP from ``env.start`` to ``env.goal`` (see module docstring).
+
+    States whose optimistic arrival (arrival plus straight-line time to the goal) is not below
+    ``upper`` — the arrival of a plan already in hand — are pruned.
 
     Raises
     ------
@@ -110,7 +133,7 @@ def safe_interval_search(
     speed = env.robot.speed
     start = np.asarray(env.start, dtype=np.float64)
     goal = np.asarray(env.goal, dtype=np.float64)
-    graph = _Graph(static_map, start, goal, extra, env.workspace, tol)
+    graph = _Graph(static_map, start, goal, extra, env.workspace)
     safe_cache: dict[int, list[tuple[float, float, str | None]]] = {}
     chains: dict[tuple[int, int], Chain] = {}
 
@@ -129,9 +152,9 @@ def safe_interval_search(
         raise NoPath("the start is inside a moving obstacle's envelope at time 0")
     # state -> (arrival, parent state, edge chain, chain labels, end label)
     best: dict[tuple[int, int], float] = {(0, k0): 0.0}
-    parent: dict[tuple[int, int], tuple[tuple[int, int], Chain, dict[tuple[int, int], ChainLabel], ChainLabel] | None] = {
-        (0, k0): None
-    }
+    parent: dict[
+        tuple[int, int], tuple[tuple[int, int], Chain, dict[tuple[int, int], ChainLabel], ChainLabel] | None
+    ] = {(0, k0): None}
     closed: set[tuple[int, int]] = set()
     heap: list[tuple[float, float, int, int]] = [(h(0), 0.0, 0, k0)]
     expansions = 0
@@ -142,7 +165,10 @@ def safe_interval_search(
             continue
         closed.add((i, k))
         if i == 1:
-            return (*_reconstruct(parent, (i, k), start), {"expansions": expansions, "graph_vertices": len(graph.points)})
+            return (
+                *_reconstruct(parent, (i, k), start),
+                {"expansions": expansions, "graph_vertices": len(graph.points)},
+            )
         expansions += 1
         latest = safe(i)[k][1]
         for j in graph.neighbours(i):
@@ -159,6 +185,8 @@ def safe_interval_search(
                 # The chain's safe intervals at its end are those of vertex j.
                 state = (j, kk)
                 if state in closed or lab.arrival >= best.get(state, np.inf):
+                    continue
+                if lab.arrival + h(j) >= upper:
                     continue
                 best[state] = lab.arrival
                 parent[state] = ((i, k), chain, labels, lab)
@@ -212,10 +240,12 @@ def plan_timed(
     except NoPath:
         pass
     if not candidates or candidates[0][0][-1, 2] > lower + 1e-9:
-        horizon = max(lower, 1.0) * 2.0
-        extra = _side_step_points(movers, horizon, 10 * tol)
+        extra = side_step_points(path, movers, 10 * tol)
+        upper = float(candidates[0][0][-1, 2]) if candidates else np.inf
         try:
-            rows, waits, sipp_stats = safe_interval_search(env, static_map, movers, extra, budget, tol)
+            rows, waits, sipp_stats = safe_interval_search(
+                env, static_map, movers, extra, budget, tol, upper=upper - 1e-9
+            )
             candidates.append((rows, waits, "safe_interval_search"))
             out_stats.update(sipp_stats)
         except NoPath:

@@ -32,7 +32,7 @@ from .budget import Budget
 from .errors import NoPath
 from .geometry import Array
 from .model import Wait
-from .regions import MovingEnvelope, Region, leg_regions, time_window
+from .regions import MovingEnvelope, Region, as_moving_set, leg_regions
 
 __all__ = [
     "Interval",
@@ -61,25 +61,19 @@ def standing_intervals(p: Array, movers: Sequence[MovingEnvelope], t_from: float
     """Open time intervals during which standing at point ``p`` is forbidden, per obstacle."""
     p = np.asarray(p, dtype=np.float64)
     out: list[Interval] = []
-    for mv in movers:
-        for piece in mv.trajectory.pieces(t_from, INF):
-            off, w = piece.offset, piece.velocity
-            window = time_window(mv.lo, mv.hi, off, w, piece.t_start, piece.t_end, p, p)
-            if window is None:
+    for mv, off, w, ta, tb in as_moving_set(movers).windows(p, p, t_from):
+        for normals, c in mv.planes:
+            # n . (p - off - w (t - ta)) < c   <=>   k (t - ta) < r  with  k = -(n . w)
+            k = -(normals @ w)
+            r = c - normals @ (p - off)
+            if np.any((k == 0) & (r <= 0)):
                 continue
-            ta = piece.t_start
-            for normals, c in mv.planes:
-                # n . (p - off - w (t - ta)) < c   <=>   k (t - ta) < r  with  k = -(n . w)
-                k = -(normals @ w)
-                r = c - normals @ (p - off)
-                if np.any((k == 0) & (r <= 0)):
-                    continue
-                with np.errstate(divide="ignore", over="ignore"):
-                    bound = ta + r / k
-                lo = max(window[0], float(bound[k < 0].max(initial=-INF)))
-                hi = min(window[1], float(bound[k > 0].min(initial=INF)))
-                if hi > lo:
-                    out.append((lo, hi, mv.obstacle_id))
+            with np.errstate(divide="ignore", over="ignore"):
+                bound = ta + r / k
+            lo = max(ta, float(bound[k < 0].max(initial=-INF)))
+            hi = min(tb, float(bound[k > 0].min(initial=INF)))
+            if hi > lo:
+                out.append((lo, hi, mv.obstacle_id))
     return out
 
 

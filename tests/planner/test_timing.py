@@ -1,0 +1,103 @@
+"""Forbidden regions in the (arc length, time) plane and earliest stop-and-go timing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import Circle, Environment, Obstacle, Robot, Trajectory, rectangle
+from planner.geometry import as_points, clip_convex
+from planner.regions import _part_regions, half_planes, leg_regions, moving_envelopes
+from planner.timing import safe_intervals, standing_intervals, tune_velocity
+
+PART = np.array([[3.0, -0.5], [5.0, -0.5], [5.0, 0.5], [3.0, 0.5]])
+finite = st.floats(-3, 3, allow_nan=False)
+
+
+def _clipped_by_half_planes(a, u, length, off, w, ta, tb):  # type: ignore[no-untyped-def]
+    normals, c = half_planes(PART)
+    poly = np.array([[0.0, ta], [length, ta], [length, tb], [0.0, tb]])
+    nu, nw = normals @ u, normals @ w
+    rhs = c - normals @ (a - off) - nw * ta
+    for k in range(len(c)):
+        poly = clip_convex(poly, np.array([nu[k], -nw[k]]), rhs[k])
+        if len(poly) < 3:
+            return 0.0
+    return shapely.Polygon(poly).area
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    wx=finite,
+    wy=finite,
+    ox=finite,
+    oy=finite,
+    angle=st.floats(0, 6.28),
+    ta=st.floats(0, 5),
+    dt=st.floats(0.5, 10),
+)
+def test_moving_region_is_the_preimage_of_the_envelope(wx, wy, ox, oy, angle, ta, dt) -> None:  # type: ignore[no-untyped-def]
+    a = np.zeros(2)
+    u = np.array([np.cos(angle), np.sin(angle)])
+    w, off = np.array([wx, wy]), np.array([ox, oy])
+    normals, c = half_planes(PART)
+    got = list(_part_regions("x", PART, normals, c, a, u, 10.0, off, w, ta, ta + dt))
+    if not got:
+        area = 0.0
+    elif got[0].poly is None:  # the obstacle stands still: a band
+        area = (got[0].s_hi - got[0].s_lo) * (got[0].t_hi - got[0].t_lo)
+    else:
+        area = shapely.Polygon(got[0].poly).area
+    assert area == pytest.approx(_clipped_by_half_planes(a, u, 10.0, off, w, ta, ta + dt), abs=1e-9)
+
+
+ROBOT = Robot(0.3, 0.2, 1.0)  # safety 0.5
+CROSSER = Obstacle(
+    "crosser",
+    Circle(as_points([[5.0, -5.0]])[0], 0.5),
+    Trajectory.from_path(np.array([5.0, -5.0]), np.array([[5.0, 20.0]]), 1.0),
+)
+
+
+def test_a_crossing_obstacle_forbids_a_square_of_the_s_t_plane() -> None:
+    env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (CROSSER,))
+    (region,) = leg_regions(np.array([0.0, 0.0]), np.array([10.0, 0.0]), moving_envelopes(env, "box"))
+    assert region.s_min == pytest.approx(4.0)
+    assert region.s_max == pytest.approx(6.0)
+    assert region.standing(5.0) == pytest.approx((4.0, 6.0))
+    assert region.standing(4.0) is None  # touching the envelope is allowed
+    # Leaving s=0 at tau, the robot is at s = tau + t... it hits the square for tau in (-2, 2).
+    assert region.departures(0.0, 10.0, 1.0) == pytest.approx((-2.0, 2.0))
+
+
+def test_standing_where_the_obstacle_passes_is_forbidden_while_it_passes() -> None:
+    env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (CROSSER,))
+    movers = moving_envelopes(env, "box")
+    ((lo, hi, oid),) = standing_intervals(np.array([5.0, 0.0]), movers)
+    assert (lo, hi, oid) == (pytest.approx(4.0), pytest.approx(6.0), "crosser")
+    assert safe_intervals(standing_intervals(np.array([5.0, 0.0]), movers)) == [
+        (0.0, pytest.approx(4.0), None),
+        (pytest.approx(6.0), np.inf, "crosser"),
+    ]
+
+
+def test_earliest_stop_and_go_waits_just_before_the_band() -> None:
+    env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (CROSSER,))
+    rows, waits = tune_velocity(np.array([[0.0, 0.0], [10.0, 0.0]]), moving_envelopes(env, "box"), 1.0, 1e-9)
+    assert rows[-1, 2] == pytest.approx(12.0, abs=1e-6)
+    (wait,) = waits
+    assert wait.position[0] == pytest.approx(4.0, abs=1e-6)
+    assert wait.duration == pytest.approx(2.0, abs=1e-6)
+
+
+def test_an_obstacle_parked_on_the_path_for_good_leaves_no_timing() -> None:
+    parked = Obstacle("cart", rectangle((4.5, 3.0), (5.5, 4.0)), Trajectory.from_velocity((0.0, -1.0), 3.5))
+    env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (parked,))
+    from planner import NoPath
+
+    with pytest.raises(NoPath) as err:
+        tune_velocity(np.array([[0.0, 0.0], [10.0, 0.0]]), moving_envelopes(env, "box"), 1.0, 1e-9)
+    assert err.value.obstacle_id == "cart"
