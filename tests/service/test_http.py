@@ -141,7 +141,7 @@ def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> Non
     bow_tie = {"id": "tie", "shape": {"type": "polygon", "points": [[5, 5], [6, 6], [6, 5], [5, 6]]}}
     response = client.post("/v1/plan", json={**SMALL, "obstacles": [bow_tie]})
     assert response.status_code == 422
-    assert_error(response.json(), "invalid", obstacle="tie", field="obstacles[0].shape")
+    assert_error(response.json(), "invalid", obstacle="tie", field="obstacles[0].shape.points")
     outside = {**SMALL, "workspace": {"min": [1, 1], "max": [9, 9]}}
     response = client.post("/v1/plan", json=outside)
     assert response.status_code == 422
