@@ -25,8 +25,13 @@ centre out of the envelope are safe):
     ``v + s / cos(delta / 2) u(a1 + (i + 1/2) delta)`` for ``i = 0 .. k-1``, and ``v + s u(a2)``. Its
     first and last sides lie on the outer sides of the edge rectangles, so straight parts are exact.
     A circle of radius ``r`` becomes the regular ``k``-gon circumscribing the circle ``r + s``,
-    ``k = ceil(2 pi / DELTA_MAX)``. A convex shape's envelope is built directly as one convex ring;
-    a concave polygon's as the union of the pieces above.
+    ``k = ceil(2 pi / DELTA_MAX)``.
+
+    Building: a convex shape's envelope is one convex ring, the fans joined by the offset edges. A
+    concave polygon's is the region that its raw offset curve (fans at convex vertices; ``v + s
+    n_in, v, v + s n_out`` at reflex ones) winds around a positive number of times (Chen and
+    McMains 2005), which one GEOS ``buffer(0)`` computes; it equals the union of the pieces above
+    (:func:`exact_envelope_parts` returns them, and the tests compare the two).
 
 Path-length bound
 -----------------
@@ -34,12 +39,15 @@ A path that wraps around a circumscribed arc instead of the true arc is longer b
 ``tan(delta / 2) / (delta / 2) = 1 + delta**2 / 12 + O(delta**4)`` on the wrapped part, and the
 straight parts are unchanged. With ``DELTA_MAX = 0.1`` rad the factor is below ``1 + 8.4e-4``, so
 shortest paths around exact envelopes are less than 0.1 % longer than around the true offsets
-(:data:`PATH_LENGTH_BOUND`). The envelope stays within ``s / cos(DELTA_MAX / 2)`` of the shape
-(``0.125 %`` of ``s`` beyond the true offset).
+(:data:`PATH_LENGTH_BOUND`). The envelope stays within ``s / cos(DELTA_MAX / 2)`` of a polygon
+(``0.125 %`` of ``s`` beyond the true offset) and within ``(r + s) / cos(DELTA_MAX / 2)`` of a
+circle's centre.
 
-Static envelopes of an environment are merged with :func:`envelope_polygons` (a GEOS union through
-shapely), which may produce holes (a ring of discs walls in a pocket). The union is the only place
-the planner uses shapely; queries run on the resulting numpy rings.
+Static envelopes of an environment are merged by :func:`envelope_polygons`: envelopes whose
+bounding boxes overlap nothing are taken as they are; the others go through one GEOS
+``buffer(0)`` (shapely), which merges overlaps and may leave holes (a ring of discs walls in a
+pocket). Building envelopes is the only place the planner uses shapely; queries run on the
+resulting numpy rings.
 
 An envelope is given in the obstacle's time-0 placement; a moving obstacle's envelope translates
 with it.
@@ -55,7 +63,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .geometry import Array, as_points, cross, ensure_ccw
+from .geometry import Array, as_points, cross, ensure_ccw, ragged_neighbours
 from .model import Circle, Polygon, Shape
 
 __all__ = [
@@ -112,23 +120,10 @@ def circle_steps(angle: float) -> int:
 # vectorised over all shapes at once; a per-shape Python loop costs more than the geometry.
 
 
-def _neighbours(ring_of: Array) -> tuple[Array, Array]:
-    """Indices of the previous and next point of each point of concatenated rings."""
-    n = len(ring_of)
-    idx = np.arange(n)
-    first = np.flatnonzero(np.r_[True, ring_of[1:] != ring_of[:-1]])
-    count = np.diff(np.r_[first, n])
-    start = np.repeat(first, count)
-    last = start + np.repeat(count, count) - 1
-    prv = np.where(idx == start, last, idx - 1)
-    nxt = np.where(idx == last, start, idx + 1)
-    return prv, nxt
-
-
 def _turns(v: Array, ring_of: Array) -> tuple[Array, Array, Array]:
     """Per vertex of CCW polygons: outward normal angle of the incoming edge, the turn angle
     (> 0 convex, < 0 reflex) and the outward normal of the outgoing edge."""
-    prv, nxt = _neighbours(ring_of)
+    prv, nxt = ragged_neighbours(ring_of)
     e = v[nxt] - v
     n = np.column_stack((e[:, 1], -e[:, 0])) / np.hypot(e[:, 0], e[:, 1])[:, None]
     n_in = n[prv]
@@ -169,7 +164,9 @@ def _offset_curves(polygons: Sequence[Array], safety: float) -> tuple[Array, Arr
         o, which = owner[at], i[at]
         n_in = np.column_stack((np.cos(a1[o]), np.sin(a1[o])))
         pts[at] = np.where(
-            (which == 0)[:, None], v[o] + safety * n_in, np.where((which == 1)[:, None], v[o], v[o] + safety * n[o])
+            (which == 0)[:, None],
+            v[o] + safety * n_in,
+            np.where((which == 1)[:, None], v[o], v[o] + safety * n[o]),
         )
     return pts, ring_of[owner], concave
 
@@ -243,7 +240,10 @@ def _edge_pieces(v: Array, safety: float) -> list[Array]:
     ring_of = np.zeros(len(v), dtype=np.int64)
     a1, turn, n = _turns(v, ring_of)
     q = np.roll(v, -1, axis=0)
-    pieces = [np.array([p - safety * m, b - safety * m, b + safety * m, p + safety * m]) for p, b, m in zip(v, q, n)]
+    pieces = [
+        np.array([p - safety * m, b - safety * m, b + safety * m, p + safety * m])
+        for p, b, m in zip(v, q, n, strict=True)
+    ]
     for i in np.flatnonzero(turn > 0.0):
         k = int(_steps(turn[i : i + 1])[0])
         delta = float(turn[i]) / k
@@ -319,7 +319,9 @@ def envelope_geometry(shapes: Sequence[Shape], safety: float, kind: str = "exact
     return envelope_polygons(shapes, safety, kind).geometry
 
 
-def envelope_polygons(shapes: Sequence[Shape], safety: float, kind: str = "exact", *, tol: float = 0.0) -> EnvelopeSet:
+def envelope_polygons(
+    shapes: Sequence[Shape], safety: float, kind: str = "exact", *, tol: float = 0.0
+) -> EnvelopeSet:
     """Union of the envelopes of ``shapes`` (overlaps merged) as oriented, cleaned rings.
 
     Parameters
@@ -395,7 +397,7 @@ def _orient(p: Array, r: Array, holes: Array) -> tuple[Array, Array]:
     """Reverse the rings whose orientation is wrong (exteriors CCW, holes CW)."""
     order = np.argsort(r, kind="stable")
     p, r = p[order], r[order]
-    prv, nxt = _neighbours(r)
+    prv, nxt = ragged_neighbours(r)
     area2 = np.bincount(r, weights=cross(p, p[nxt]), minlength=len(holes))
     flip = np.where(holes, area2 > 0, area2 < 0)
     if flip.any():
@@ -413,7 +415,7 @@ def _remove_straight(p: Array, r: Array, tol: float) -> tuple[Array, Array]:
     for _ in range(8):
         if len(p) < 3:
             break
-        prv, nxt = _neighbours(r)
+        prv, nxt = ragged_neighbours(r)
         base = p[nxt] - p[prv]
         blen = np.hypot(base[:, 0], base[:, 1])
         rel = p - p[prv]

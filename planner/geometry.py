@@ -37,6 +37,7 @@ __all__ = [
     "convex_hull",
     "clip_convex",
     "ray_crossings",
+    "ragged_neighbours",
 ]
 
 Array = NDArray[np.float64]
@@ -73,7 +74,10 @@ def orientation(a: Array, b: Array, c: Array) -> Array:
 
 def signed_area(points: Array) -> float:
     """Signed area of a simple polygon (> 0 when counter-clockwise)."""
-    x, y = points[:, 0], points[:, 1]
+    if len(points) == 0:
+        return 0.0
+    p = points - points[0]  # shift for precision with large coordinates, as polygon_centroid
+    x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
@@ -250,3 +254,20 @@ def ray_crossings(p: Array, a: Array, b: Array) -> NDArray[np.bool_]:
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         x_at = a[..., 0] + (py - a[..., 1]) * (b[..., 0] - a[..., 0]) / (b[..., 1] - a[..., 1])
     return np.asarray(straddles & (px < x_at))
+
+
+def ragged_neighbours(ring_of: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Previous and next point of each point of rings stored concatenated ("ragged").
+
+    ``ring_of`` gives each point's ring number; the points of a ring are contiguous and in ring
+    order. Returns index arrays ``prev``, ``next`` (wrapping within each ring).
+    """
+    n = len(ring_of)
+    idx = np.arange(n)
+    if n == 0:
+        return idx, idx
+    first = np.flatnonzero(np.r_[True, ring_of[1:] != ring_of[:-1]])
+    count = np.diff(np.r_[first, n])
+    start = np.repeat(first, count)
+    last = start + np.repeat(count, count) - 1
+    return np.where(idx == start, last, idx - 1), np.where(idx == last, start, idx + 1)

@@ -30,28 +30,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Array, cross
+from .geometry import Array, cross, ragged_neighbours
 
-__all__ = ["EdgeIndex", "ragged_neighbours"]
-
-
-def ragged_neighbours(ring_of: Array) -> tuple[Array, Array]:
-    """Indices of the previous and next point of each point of concatenated rings.
-
-    ``ring_of`` gives each point's ring number; each ring's points are contiguous.
-    """
-    n = len(ring_of)
-    idx = np.arange(n)
-    if n == 0:
-        return idx, idx
-    first = np.flatnonzero(np.r_[True, ring_of[1:] != ring_of[:-1]])
-    count = np.diff(np.r_[first, n])
-    start = np.repeat(first, count)
-    last = start + np.repeat(count, count) - 1
-    return np.where(idx == start, last, idx - 1), np.where(idx == last, start, idx + 1)
+__all__ = ["EdgeIndex", "spread"]
 
 
-def _spread(counts: Array) -> tuple[Array, Array]:
+_PIECES = (8.0, 64.0, math.inf)
+"""Lengths (in grid cells) of the successive pieces a long segment is tested in."""
+
+
+def spread(counts: Array) -> tuple[Array, Array]:
     """For ``counts`` per item: the item of each of ``counts.sum()`` slots and the slot's rank."""
     owner = np.repeat(np.arange(len(counts)), counts)
     rank = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
@@ -78,6 +66,8 @@ class EdgeIndex:
     cell_start: Array
     cell_edges: Array
     tol: float
+    ring: Array
+    packed: Array  # (E, 5): p_x, p_y, (q - p)_x, (q - p)_y, length; gathered in one go
 
     @staticmethod
     def build(points: Array, ring_of: Array, tol: float, *, per_cell: float = 2.0) -> EdgeIndex:
@@ -106,18 +96,20 @@ class EdgeIndex:
         by0 = np.clip(((np.minimum(p[:, 1], q[:, 1]) - tol - lo[1]) // cell).astype(np.int64), 0, ny - 1)
         by1 = np.clip(((np.maximum(p[:, 1], q[:, 1]) + tol - lo[1]) // cell).astype(np.int64), 0, ny - 1)
         ncol = bx1 - bx0 + 1
-        edge_c, rank_c = _spread(ncol)
+        edge_c, rank_c = spread(ncol)
         col = bx0[edge_c] + rank_c
         nrow = (by1 - by0 + 1)[edge_c]
-        slot, rank_r = _spread(nrow)
+        slot, rank_r = spread(nrow)
         edge = edge_c[slot]
         cells = col[slot] * ny + by0[edge] + rank_r
         order = np.argsort(cells, kind="stable")
         cell_edges = edge[order]
         cell_start = np.searchsorted(cells[order], np.arange(nx * ny + 1))
-        for a in (p, q, r, length, convex, cell_edges, cell_start):
+        ring = np.asarray(ring_of, dtype=np.int64).copy()
+        packed = np.column_stack((p, e, length)) if len(p) else np.zeros((0, 5))
+        for a in (p, q, r, length, convex, cell_edges, cell_start, ring, packed):
             a.setflags(write=False)
-        return EdgeIndex(p, q, r, length, convex, lo, cell, nx, ny, cell_start, cell_edges, tol)
+        return EdgeIndex(p, q, r, length, convex, lo, cell, nx, ny, cell_start, cell_edges, tol, ring, packed)
 
     @property
     def edge_count(self) -> int:
@@ -136,7 +128,7 @@ class EdgeIndex:
         inside = (xr + m >= 0) & (xl - m < nx) & (yr + m >= 0) & (yl - m < ny)
         c0 = np.clip(np.floor(xl - m), 0, nx - 1).astype(np.int64)
         c1 = np.clip(np.floor(xr + m), 0, nx - 1).astype(np.int64)
-        seg, rank = _spread(np.where(inside, c1 - c0 + 1, 0))
+        seg, rank = spread(np.where(inside, c1 - c0 + 1, 0))
         col = c0[seg] + rank
         dx = (bx - ax)[seg]
         lo = np.clip(col, xl[seg], xr[seg])
@@ -147,7 +139,7 @@ class EdgeIndex:
         y_hi = np.where(dx != 0.0, ay[seg] + (hi - ax[seg]) * slope, yr[seg])
         r0 = np.clip(np.floor(np.minimum(y_lo, y_hi) - m), 0, ny - 1).astype(np.int64)
         r1 = np.clip(np.floor(np.maximum(y_lo, y_hi) + m), 0, ny - 1).astype(np.int64)
-        slot, rank = _spread(r1 - r0 + 1)
+        slot, rank = spread(r1 - r0 + 1)
         return seg[slot], col[slot] * ny + r0[slot] + rank
 
     def pairs(self, a: Array, b: Array) -> tuple[Array, Array]:
@@ -155,7 +147,7 @@ class EdgeIndex:
         seg, cells = self._cells(a, b)
         start = self.cell_start[cells]
         count = self.cell_start[cells + 1] - start
-        slot, rank = _spread(count)
+        slot, rank = spread(count)
         return seg[slot], self.cell_edges[start[slot] + rank]
 
     # --- predicates -------------------------------------------------------------------------------
@@ -163,37 +155,70 @@ class EdgeIndex:
     def blocked(self, a: Array, b: Array) -> Array:
         """For segments ``a[k] -> b[k]`` ``(K, 2)``: does each pass through an envelope's interior?
 
-        See the module docstring for the exact contract (touching is allowed).
+        See the module docstring for the exact contract (touching is allowed). Long segments are
+        tested in pieces of growing length from ``a``, and a segment blocked in one piece is not
+        tested further: the cost follows the free distance, not the length. (Cutting a segment
+        into pieces changes no answer: a cut point on an edge or vertex is tested from both
+        sides.)
         """
         a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
         b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
         out = np.zeros(len(a), dtype=bool)
         if len(a) == 0 or self.edge_count == 0:
             return out
+        d = b - a
+        length = np.hypot(d[:, 0], d[:, 1])
+        alive = np.arange(len(a))
+        t0 = np.zeros(len(a))
+        for cells in _PIECES:
+            with np.errstate(divide="ignore"):
+                t1 = np.minimum(1.0, t0 + cells * self.cell / length[alive])
+            hit = self._blocked_once(a[alive] + t0[:, None] * d[alive], a[alive] + t1[:, None] * d[alive])
+            out[alive[hit]] = True
+            more = ~hit & (t1 < 1.0)
+            alive, t0 = alive[more], t1[more]
+            if len(alive) == 0:
+                break
+        return out
+
+    def _blocked_once(self, a: Array, b: Array) -> Array:
+        out = np.zeros(len(a), dtype=bool)
         ps, pe = self.pairs(a, b)
         if len(ps) == 0:
             return out
         tol = self.tol
         d = b - a
-        dlen = np.hypot(d[:, 0], d[:, 1])
-        A, D, L = a[ps], d[ps], dlen[ps]
-        P, Q = self.p[pe], self.q[pe]
-        E = Q - P
-        le = self.length[pe]
-        o1 = cross(E, A - P)  # side of a relative to the edge (> 0: obstacle side)
-        o2 = o1 + cross(E, D)  # side of b
-        o3 = cross(D, P - A)  # side of p relative to the segment
-        o4 = cross(D, Q - A)
+        seg = np.column_stack((a, d, np.hypot(d[:, 0], d[:, 1])))[ps]  # ax ay dx dy len
+        edge = self.packed[pe]  # px py ex ey len
+        ax, ay, dx, dy, L = seg.T
+        px, py, ex, ey, le = edge.T
+        rx, ry = ax - px, ay - py
+        o1 = ex * ry - ey * rx  # side of a relative to the edge (> 0: obstacle side)
+        ce = ex * dy - ey * dx
+        o2 = o1 + ce  # side of b
+        o3 = dy * rx - dx * ry  # side of p relative to the segment
+        o4 = o3 - ce  # side of q
         t1 = tol * le
         t2 = tol * L
-        hit = (((o1 > t1) & (o2 < -t1)) | ((o1 < -t1) & (o2 > t1))) & (
-            ((o3 > t2) & (o4 < -t2)) | ((o3 < -t2) & (o4 > t2))
-        )
+        a1, a2, a3, a4 = np.abs(o1), np.abs(o2), np.abs(o3), np.abs(o4)
+        hit = (o1 * o2 < 0) & (o3 * o4 < 0) & (np.minimum(a1, a2) > t1) & (np.minimum(a3, a4) > t2)
         out[ps[hit]] = True
+        touch = np.flatnonzero(~hit & ((a3 <= t2) | (np.minimum(a1, a2) <= t1)))
+        if len(touch):
+            t = touch
+            self._touching(out, ps[t], pe[t], seg[t], edge[t], o1[t], o2[t], o3[t])
+        return out
+
+    def _touching(
+        self, out: Array, ps: Array, pe: Array, seg: Array, edge: Array, o1: Array, o2: Array, o3: Array
+    ) -> None:
+        """The rare pairs that touch within tol: through a vertex, or an endpoint on an edge."""
+        tol = self.tol
+        A, D, L = seg[:, 0:2], seg[:, 2:4], seg[:, 4]
+        P, E, le = edge[:, 0:2], edge[:, 2:4], edge[:, 4]
         # Vertex p on the segment (within tol): does the segment head into the obstacle's wedge?
-        near = np.flatnonzero(~hit & (np.abs(o3) <= t2) & (L > 0))
+        near = np.flatnonzero((np.abs(o3) <= tol * L) & (L > 0))
         if len(near):
-            s = ps[near]
             along = np.einsum("ij,ij->i", P[near] - A[near], D[near]) / (L[near] * L[near])
             slack = tol / L[near]
             on = (along >= -slack) & (along <= 1.0 + slack)
@@ -202,20 +227,22 @@ class EdgeIndex:
             lo_, lb = le[near], np.hypot(e_back[:, 0], e_back[:, 1])
             cvx = self.convex[pe[near]]
             enter = np.zeros(len(near), dtype=bool)
-            for sign, where in ((1.0, along < 1.0 - slack), (-1.0, along > slack)):
-                x = sign * D[near]
+            # Measured to the segment's actual ends (not along its direction from p), so a
+            # segment passing within tol of p is not pushed inside by the shift.
+            for end, where in ((A[near] + D[near], along < 1.0 - slack), (A[near], along > slack)):
+                x = end - P[near]
                 c1 = cross(e_out, x) > tol * lo_
                 c2 = cross(x, e_back) > tol * lb
                 enter |= where & np.where(cvx, c1 & c2, c1 | c2)
-            out[s[on & enter]] = True
+            out[ps[near[on & enter]]] = True
         # An endpoint on an edge's interior, the other end on the obstacle side.
+        t1 = tol * le
         for o_here, o_there, pt in ((o1, o2, A), (o2, o1, A + D)):
-            cand = np.flatnonzero(~hit & (np.abs(o_here) <= t1) & (o_there > t1))
+            cand = np.flatnonzero((np.abs(o_here) <= t1) & (o_there > t1))
             if len(cand):
                 along = np.einsum("ij,ij->i", pt[cand] - P[cand], E[cand]) / (le[cand] * le[cand])
                 slack = tol / le[cand]
                 out[ps[cand[(along > slack) & (along < 1.0 - slack)]]] = True
-        return out
 
     def inside(self, points: Array) -> Array:
         """Which of ``points`` ``(K, 2)`` lie inside an envelope by more than ``tol`` (even-odd)?"""
@@ -242,6 +269,50 @@ class EdgeIndex:
         close = np.zeros(len(pts), dtype=bool)
         close[ps[dist <= self.tol]] = True
         return odd & ~close
+
+    def first_hits(self, a: Array, b: Array) -> tuple[Array, Array]:
+        """For segments ``a[k] b[k]``: the parameter of the first proper crossing of an edge
+        (``inf`` if none) and that edge (``-1``). Tested in growing pieces like :meth:`blocked`."""
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        t_hit = np.full(len(a), np.inf)
+        e_hit = np.full(len(a), -1, dtype=np.int64)
+        if len(a) == 0 or self.edge_count == 0:
+            return t_hit, e_hit
+        d = b - a
+        length = np.hypot(d[:, 0], d[:, 1])
+        alive = np.flatnonzero(length > 0)
+        t0 = np.zeros(len(alive))
+        tol = self.tol
+        for cells in _PIECES:
+            t1 = np.minimum(1.0, t0 + cells * self.cell / length[alive])
+            ps, pe = self.pairs(a[alive] + t0[:, None] * d[alive], a[alive] + t1[:, None] * d[alive])
+            seg = alive[ps]
+            A, D = a[seg], d[seg]
+            P, E = self.p[pe], self.q[pe] - self.p[pe]
+            o1 = cross(E, A - P)
+            o2 = o1 + cross(E, D)
+            o3 = cross(D, P - A)
+            o4 = cross(D, self.q[pe] - A)
+            t1e, t2e = tol * self.length[pe], tol * length[seg]
+            proper = (((o1 > t1e) & (o2 < -t1e)) | ((o1 < -t1e) & (o2 > t1e))) & (
+                ((o3 > t2e) & (o4 < -t2e)) | ((o3 < -t2e) & (o4 > t2e))
+            )
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tt = o1 / (o1 - o2)  # where the segment meets the edge line
+            ok = proper & (tt >= t0[ps] - 1e-12) & (tt <= t1[ps] + 1e-12)
+            if ok.any():
+                k, tk, ek = seg[ok], tt[ok], pe[ok]
+                order = np.lexsort((tk, k))
+                first = np.r_[True, k[order][1:] != k[order][:-1]]
+                sel = order[first]
+                t_hit[k[sel]] = tk[sel]
+                e_hit[k[sel]] = ek[sel]
+            more = np.isinf(t_hit[alive]) & (t1 < 1.0)
+            alive, t0 = alive[more], t1[more]
+            if len(alive) == 0:
+                break
+        return t_hit, e_hit
 
     def exit_parameter(self, a: Array, b: Array) -> float:
         """Smallest parameter ``t`` in ``(0, 1]`` at which segment ``a b`` meets an edge (1 if none)."""

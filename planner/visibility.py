@@ -1,9 +1,10 @@
 """The ``visibility`` planner: exact shortest paths around polygonal envelopes, prepared once.
 
-:func:`prepare` turns the static obstacles of an environment into an immutable :class:`StaticMap`:
-the union of their envelopes as oriented rings, the rings' convex vertices (the only points where a
-shortest path can bend), a grid index over the ring edges, and a lazily filled cache of
-vertex-to-vertex neighbours. :func:`shortest_path` answers a (start, goal) query on it with A*.
+:func:`prepare` (:mod:`planner.staticmap`) turns the static obstacles of an environment into an
+immutable :class:`StaticMap`: the union of their envelopes as oriented rings, the rings' convex
+vertices (the only points where a shortest path can bend), a grid index over the ring edges
+(:mod:`planner.visgraph`), a tangent-direction index (:mod:`planner.tangents`) and a lazily
+filled cache of vertex neighbours. :func:`shortest_path` answers a (start, goal) query with A*.
 
 Search
 ------
@@ -18,6 +19,12 @@ found through an index of the cones' directions (an edge's direction must lie in
 ends), so an expansion only looks at the vertices whose tangent points the right way. The
 heuristic is the Euclidean distance to the goal (admissible and consistent), so A* returns a
 shortest path.
+
+Visibility is checked lazily: near successors of a convex chain in one batch when its cones are
+computed, everything else (far successors, edges from the start and to the goal) only when the
+edge reaches the top of the heap, in small batches. A cone's far band is not even computed until a
+lower bound on the ``f`` of anything in it comes up; for cones pointing away from the goal it
+never does.
 
 Guarantees
 ----------
@@ -34,8 +41,10 @@ Start or goal inside an envelope
 The exact envelope overshoots the true offset by up to ``s (1 / cos(delta / 2) - 1)`` at arcs, so a
 valid start (at least ``s`` from every obstacle) may lie just inside it. A segment from such a point
 is allowed when its part inside the envelope keeps at least ``min(s, d0) - tol`` from every true
-obstacle shape (``d0``: the point's own clearance) and the rest is free as usual. The same holds
-for a goal. A point truly blocked gets no segment at all and the query raises :class:`NoPath`.
+obstacle shape (``d0``: the point's own clearance) and the rest is free as usual; such a start
+connects to the vertices within a few ``s`` in any direction. The same holds for a goal. A start
+closer than ``s`` (refused by :func:`planner.plan` as ``StartBlocked``) may thus back away without
+ever getting closer; a start walled in raises :class:`NoPath`.
 
 Workspace
 ---------
@@ -49,314 +58,261 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .budget import Budget
-from .envelopes import ENVELOPE_KINDS, EnvelopeSet, envelope_polygons
-from .errors import InvalidEnvironment, NoPath
-from .geometry import Array, as_points, cross, point_segment_distance, segment_segment_distance, tolerance
-from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Workspace
-from .visgraph import EdgeIndex, ragged_neighbours
+from .errors import NoPath
+from .geometry import Array, as_points
+from .model import Environment, Plan
+from .staticmap import StaticMap, prepare
+from .tangents import BLOCKED, FREE
 
-__all__ = ["StaticMap", "prepare", "shortest_path", "plan_visibility"]
-
-
-_UNKNOWN, _FREE, _BLOCKED = 0, 1, 2
+__all__ = ["StaticMap", "prepare", "shortest_path", "plan_visibility", "path_plan"]
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class StaticMap:
-    """The prepared static part of an environment: immutable, except for internal caches.
-
-    Attributes
-    ----------
-    envelope:
-        ``"exact"`` or ``"box"``.
-    safety:
-        ``radius + clearance`` of the robot it was prepared for, in metres.
-    tol:
-        The geometric tolerance used throughout (:func:`planner.geometry.tolerance` of the scene's
-        size).
-    envelopes:
-        The union of the static envelopes (rings with the obstacle on their left).
-    vertices:
-        ``(n, 2)`` candidate vertices: the convex ring vertices inside the workspace.
-    workspace:
-        The workspace, or ``None``.
-    index:
-        The grid index over all ring edges.
-    shapes:
-        The static shapes (for the overshoot rule at start and goal).
-    """
-
-    envelope: str
-    safety: float
-    tol: float
-    envelopes: EnvelopeSet
-    vertices: Array
-    workspace: Workspace | None
-    index: EdgeIndex
-    shapes: tuple[Shape, ...]
-    _ein: Array  # (n, 2) vertex minus its previous ring vertex
-    _eout: Array  # (n, 2) next ring vertex minus the vertex
-    _succ: Array  # (n,) candidate index of the next ring vertex, or -1
-    _pred: Array  # (n,) candidate index of the previous ring vertex, or -1
-    _key: Array  # (n,) direction of _ein modulo pi: where the tangent cone starts
-    _phi: Array  # (n,) width of the tangent cone (the turn at the vertex)
-    _sorted_keys: Array
-    _order: Array
-    _width: float  # the widest cone
-    _cache: dict[tuple[int, int], tuple[Array, Array, Array, Array]] = field(default_factory=dict)
-
-    # --- public queries ---------------------------------------------------------------------------
-
-    def segment_free(self, a: Array | Sequence[float], b: Array | Sequence[float]) -> bool:
-        """Is segment ``a b`` free: through no envelope's interior, and inside the workspace?
-
-        Touching and running along envelope edges is allowed. An endpoint inside an envelope's
-        overshoot follows the rule of the module docstring.
-        """
-        pa = np.asarray(a, dtype=np.float64)
-        pb = np.asarray(b, dtype=np.float64)
-        if not (self._in_workspace(pa) and self._in_workspace(pb)):
-            return False
-        inside = self.index.inside(np.vstack((pa, pb)))
-        return bool(self._free_from(pa[None, :], pb[None, :], bool(inside[0]), bool(inside[1]))[0])
-
-    def visible_from(self, point: Array | Sequence[float]) -> Array:
-        """Indices of the vertices visible from ``point`` where a segment from it is tangent (the
-        only vertices a shortest path from ``point`` can go to first)."""
-        p = np.asarray(point, dtype=np.float64)
-        idx, _ = self._arrivals(np.arange(len(self.vertices)), self.vertices - p)
-        if len(idx) == 0:
-            return idx
-        inside = bool(self.index.inside(p[None, :])[0])
-        free = self._free_from(np.broadcast_to(p, (len(idx), 2)), self.vertices[idx], inside, False)
-        return idx[free]
-
-    def neighbours(self, u: int, sigma: int) -> tuple[Array, Array]:
-        """Visible bitangent successors of vertex ``u`` when the path wraps it with ``sigma``
-        (+1 counter-clockwise, -1 clockwise), for any direction of arrival: their indices and
-        the ``sigma`` they are reached with. Cached."""
-        idx, sig, _, status = self._cone(u, sigma)
-        unknown = np.flatnonzero(status == _UNKNOWN)
-        self._test(u, idx, status, unknown)
-        free = status == _FREE
-        return idx[free], sig[free]
-
-    def departs(self, u: int, sigma: int, d: Array, d_in: Array | None = None) -> bool:
-        """May a shortest path that wraps ``u`` with ``sigma`` (having arrived along ``d_in``)
-        leave it along direction ``d``?"""
-        tl = self.tol * math.hypot(float(d[0]), float(d[1]))
-        ok = sigma * _cross(self._ein[u], d) >= -tl and sigma * _cross(d, self._eout[u]) >= -tl
-        if ok and d_in is not None:
-            ok = sigma * _cross(d_in, d) >= -self.tol * math.hypot(float(d_in[0]), float(d_in[1]))
-        return ok
-
-    # --- internals --------------------------------------------------------------------------------
-
-    def _in_workspace(self, p: Array) -> bool:
-        return self.workspace is None or self.workspace.contains(p, self.tol)
-
-    def _free_from(self, a: Array, b: Array, a_inside: bool, b_inside: bool) -> Array:
-        """Are segments ``a[k] b[k]`` free (with the overshoot rule for inside endpoints)?"""
-        if not (a_inside or b_inside):
-            return ~self.index.blocked(a, b)
-        return np.array([self._escape_free(a[k], b[k], a_inside, b_inside) for k in range(len(a))], dtype=bool)
-
-    def _escape_free(self, a: Array, b: Array, a_inside: bool, b_inside: bool) -> bool:
-        lo, hi = 0.0, 1.0
-        d = b - a
-        if a_inside:
-            lo = self.index.exit_parameter(a, b)
-            if not self._keeps_clearance(a, a + lo * d):
-                return False
-        if b_inside:
-            hi = 1.0 - self.index.exit_parameter(b, a)
-            if not self._keeps_clearance(b, a + hi * d):
-                return False
-        if hi <= lo:
-            return True
-        return not bool(self.index.blocked((a + lo * d)[None, :], (a + hi * d)[None, :])[0])
-
-    def _keeps_clearance(self, p: Array, q: Array) -> bool:
-        """Does segment ``p q`` keep ``min(s, clearance of p) - tol`` from every true shape?"""
-        reach = 2.0 * self.safety + float(np.hypot(*(q - p)))
-        near = [
-            sh
-            for sh in self.shapes
-            if sh.bounds[0] - reach <= p[0] <= sh.bounds[2] + reach and sh.bounds[1] - reach <= p[1] <= sh.bounds[3] + reach
-        ]
-        need = min([self.safety] + [float(sh.distance(p)) for sh in near]) - self.tol
-        for sh in near:
-            if isinstance(sh, Circle):
-                dist = float(point_segment_distance(sh.center, p, q)) - sh.radius
-            else:
-                v = sh.vertices
-                dist = float(segment_segment_distance(p, q, v, np.roll(v, -1, axis=0)).min())
-            if dist < need:
-                return False
-        return True
-
-    def _arrivals(self, idx: Array, d: Array) -> tuple[Array, Array]:
-        """Of vertices ``idx`` reached along directions ``d``: those where the line is tangent
-        (both ring neighbours on one side, within tol) and the ``sigma`` they are wrapped with."""
-        tl = self.tol * np.hypot(d[:, 0], d[:, 1])
-        c1 = cross(self._ein[idx], d)  # > 0: the previous ring vertex is left of the line
-        c2 = cross(d, self._eout[idx])  # > 0: the next ring vertex is left of the line
-        plus = (c1 >= -tl) & (c2 >= -tl)
-        minus = (c1 <= tl) & (c2 <= tl)
-        ok = (plus | minus) & (tl > 0)
-        return idx[ok], np.where(plus, 1, -1)[ok].astype(np.int8)
-
-    def _cone(self, u: int, sigma: int) -> tuple[Array, Array, Array, Array]:
-        """Bitangent successors of ``u`` wrapped with ``sigma`` (visibility not yet tested):
-        indices, their sigma, distances, visibility status (filled lazily). Cached."""
-        key = (u, sigma)
-        hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        lo = float(self._key[u]) - self._width - 1e-9
-        hi = float(self._key[u]) + float(self._phi[u]) + 1e-9
-        idx = _wrapped_slice(self._sorted_keys, self._order, lo, hi)
-        d = self.vertices[idx] - self.vertices[u]
-        dl = np.hypot(d[:, 0], d[:, 1])
-        tl = self.tol * dl
-        dep = (sigma * cross(self._ein[u], d) >= -tl) & (sigma * cross(d, self._eout[u]) >= -tl) & (dl > 0)
-        idx, d, dl = idx[dep], d[dep], dl[dep]
-        tl = self.tol * dl
-        c1 = cross(self._ein[idx], d)
-        c2 = cross(d, self._eout[idx])
-        plus = (c1 >= -tl) & (c2 >= -tl)
-        minus = (c1 <= tl) & (c2 <= tl)
-        ok = plus | minus
-        idx, dl = idx[ok], dl[ok]
-        sig = np.where(plus, 1, -1)[ok].astype(np.int8)
-        status = np.zeros(len(idx), dtype=np.int8)
-        # The ring edge to the next (or previous) vertex runs along the boundary: free.
-        ring_next = self._succ[u] if sigma > 0 else self._pred[u]
-        status[idx == ring_next] = _FREE
-        out = (idx, sig, dl, status)
-        self._cache[key] = out
-        return out
-
-    def _test(self, u: int, idx: Array, status: Array, which: Array) -> int:
-        """Test visibility of ``u -> idx[which]`` and record it in ``status``; returns the count."""
-        if len(which) == 0:
-            return 0
-        targets = self.vertices[idx[which]]
-        blocked = self.index.blocked(np.broadcast_to(self.vertices[u], targets.shape), targets)
-        status[which] = np.where(blocked, _BLOCKED, _FREE)
-        return len(which)
+# --- queries ----------------------------------------------------------------------------------------
 
 
-def _cross(u: Array, v: Array) -> float:
-    return float(u[0]) * float(v[1]) - float(u[1]) * float(v[0])
-
-
-def _wrapped_slice(keys: Array, order: Array, lo: float, hi: float) -> Array:
-    """Entries of ``order`` whose sorted ``keys`` (in ``[0, pi)``) fall in ``[lo, hi]`` mod pi."""
-    if hi - lo >= math.pi:
-        return order
-    lo_m = lo % math.pi
-    hi_m = lo_m + (hi - lo)
-    i0 = int(np.searchsorted(keys, lo_m, side="left"))
-    if hi_m < math.pi:
-        return order[i0 : int(np.searchsorted(keys, hi_m, side="right"))]
-    i1 = int(np.searchsorted(keys, hi_m - math.pi, side="right"))
-    return np.concatenate((order[i0:], order[:i1]))
-
-
-# --- preparation ------------------------------------------------------------------------------------
-
-
-def _scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None, extra: Sequence[Array] = ()) -> float:
-    """:func:`planner.geometry.tolerance` of the scene's size (its bounding box's larger side).
-
-    The size, not the largest coordinate: a small scene far from the origin (1e5 m) keeps a
-    tolerance relative to its own features, and float64 still resolves ~1e-11 m there.
-    """
-    boxes = [sh.bounds for sh in shapes]
-    if workspace is not None:
-        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
-    for p in extra:
-        boxes.append((float(p[0]), float(p[1]), float(p[0]), float(p[1])))
-    if not boxes:
-        return tolerance(1.0)
-    b = np.asarray(boxes, dtype=np.float64)
-    size = max(float(b[:, 2].max() - b[:, 0].min()), float(b[:, 3].max() - b[:, 1].min()))
-    return tolerance(size)
-
-
-def prepare(
-    obstacles: Sequence[Obstacle],
-    robot: Robot,
+def shortest_path(
+    m: StaticMap,
+    start: Array | Sequence[float],
+    goal: Array | Sequence[float],
     *,
-    envelope: str = "exact",
-    workspace: Workspace | None = None,
     budget: Budget | None = None,
-) -> StaticMap:
-    """Prepare the static obstacles for many shortest-path queries.
+) -> tuple[Array, dict[str, int]]:
+    """Shortest path from ``start`` to ``goal`` around the prepared envelopes (A*).
 
     Parameters
     ----------
-    obstacles:
-        The obstacles; moving ones are ignored (only their static part matters here).
-    robot:
-        The robot (only ``radius + clearance`` is used).
-    envelope:
-        ``"exact"`` (default) or ``"box"``.
-    workspace:
-        The box the robot's centre must stay in, or ``None``.
+    m:
+        The prepared map.
+    start, goal:
+        Points ``(2,)`` in metres.
     budget:
-        Checked once after the envelopes are built.
+        Checked cooperatively in the search loop.
 
     Returns
     -------
-    StaticMap
+    points, stats
+        ``(k, 2)`` path points from start to goal (``k >= 2``, or ``1`` when start equals goal)
+        and search statistics ``vertices``, ``expansions``, ``visibility_checks``.
 
     Raises
     ------
-    InvalidEnvironment
-        Unknown envelope kind.
+    NoPath
+        The goal cannot be reached (walled in, truly blocked, or outside the workspace).
     BudgetExceeded
+
+    Notes
+    -----
+    Optimal for the polygonal envelopes (module docstring): the Euclidean heuristic is consistent,
+    taut pruning keeps every shortest path, and every edge is checked before it is pushed.
     """
-    if envelope not in ENVELOPE_KINDS:
-        raise InvalidEnvironment(f"unknown envelope {envelope!r}", field="planner.envelope")
-    shapes = tuple(o.shape for o in obstacles if not o.is_moving)
-    tol = _scene_tolerance(shapes, workspace)
-    safety = robot.safety
-    env = envelope_polygons(shapes, safety - tol, envelope, tol=tol)
-    if budget is not None:
-        budget.check()
-    index = EdgeIndex.build(env.points, env.ring_of, tol)
-    pts = env.points
-    prv, nxt = ragged_neighbours(env.ring_of)
-    ein = pts - pts[prv]
-    eout = pts[nxt] - pts
-    turn_sin = cross(ein, eout)
-    keep = turn_sin > tol * np.hypot(ein[:, 0], ein[:, 1]) * 0.0 + 0.0
-    keep &= turn_sin > 0.0
-    if workspace is not None:
-        w = workspace
-        keep &= (
-            (pts[:, 0] >= w.min_x - tol) & (pts[:, 0] <= w.max_x + tol)
-            & (pts[:, 1] >= w.min_y - tol) & (pts[:, 1] <= w.max_y + tol)
+    s = np.asarray(start, dtype=np.float64).reshape(2)
+    t = np.asarray(goal, dtype=np.float64).reshape(2)
+    n = len(m.vertices)
+    stats = {"vertices": n, "expansions": 0, "visibility_checks": 0}
+    checks_before = m._checks[0]
+    if not (m.in_workspace(s) and m.in_workspace(t)):
+        raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
+    if s[0] == t[0] and s[1] == t[1]:
+        return as_points([s]), stats
+    s_in, t_in = (bool(x) for x in m.index.inside(np.vstack((s, t))))
+    xy = m._xy
+    sx, sy = float(s[0]), float(s[1])
+    gx, gy = float(t[0]), float(t[1])
+    start_node, goal_node = n, n + 1
+    best = [math.inf] * (n + 2)  # lowest g of a checked edge into each node
+    done = [False] * (n + 2)
+    parent = [-1] * (n + 2)
+    sigma = [0] * (n + 2)
+    # Entries: f, g, node, parent, sigma, j. j = -1: a checked edge; j >= 0: an unchecked edge
+    # from the parent's cone (4 * its index there + 2 * band + 1 if clockwise); j = -2: an
+    # unchecked edge from the start or to the goal; j = -3 / -4: the far band of the node's
+    # (counter-)clockwise cone, deferred. Unchecked edges are checked in batches at the top.
+    heap: list[tuple[float, float, int, int, int, int]] = []
+    direct = math.hypot(gx - sx, gy - sy)
+    heap.append((direct, direct, goal_node, start_node, 0, -2))
+    ok, sig = m._tangent(np.arange(n), m.vertices - s)
+    sig = sig.astype(np.int64)
+    if s_in:
+        # A start inside an arc's overshoot leaves through a nearby vertex in any direction, and
+        # that vertex may then be wrapped either way (sigma 0).
+        near = np.hypot(*(m.vertices - s).T) <= _ESCAPE * m.safety
+        sig[near & ~ok] = 0
+        ok |= near
+    for v, sv in zip(np.flatnonzero(ok).tolist(), sig[ok].tolist(), strict=True):
+        x, y = xy[v]
+        g = math.hypot(x - sx, y - sy)
+        heap.append((g + math.hypot(gx - x, gy - y), g, v, start_node, sv, -2))
+    heapq.heapify(heap)
+
+    def point(node: int) -> tuple[float, float]:
+        return (sx, sy) if node == start_node else ((gx, gy) if node == goal_node else xy[node])
+
+    def relax(u: int, g: float, su: int, sc: int, band: int, d_in: tuple[float, float]) -> None:
+        """Push the successors of ``u`` from one band of its cone wrapped with ``sc``."""
+        ux, uy = xy[u]
+        tl = m.tol * math.hypot(*d_in)
+        cone = m._cone(u, sc, band)
+        tag = 2 * band + (0 if sc > 0 else 1)
+        for k, v in enumerate(cone.idx):
+            status = cone.status[k]
+            if done[v] or status == BLOCKED:
+                continue
+            gv = g + cone.dist[k]
+            if gv >= best[v]:
+                continue
+            vx, vy = xy[v]
+            # Taut: leave turning the way the path wraps u.
+            if su * (d_in[0] * (vy - uy) - d_in[1] * (vx - ux)) < -tl:
+                continue
+            fv = gv + math.hypot(gx - vx, gy - vy)
+            if status == FREE:
+                best[v] = gv
+                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], -1))
+            else:
+                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], 4 * k + tag))
+
+    while heap:
+        if budget is not None:
+            budget.check()
+        f, g, u, p, su, j = heapq.heappop(heap)
+        if j <= -3:
+            # The far band of an expanded vertex's cone, deferred until its lower bound on f
+            # came up: most far bands (pointing away from the goal) never do.
+            px, py = point(p)
+            relax(u, g, su, 1 if j == -3 else -1, 1, (xy[u][0] - px, xy[u][1] - py))
+            continue
+        if done[u]:
+            continue
+        if j != -1:
+            batch = [(f, g, u, p, su, j)]
+            window = f + _BATCH_WINDOW * f + m.tol
+            while heap and heap[0][5] not in (-1, -3, -4) and len(batch) < _BATCH and heap[0][0] <= window:
+                entry = heapq.heappop(heap)
+                if not done[entry[2]]:
+                    batch.append(entry)
+            stats["visibility_checks"] += len(batch)
+            checked = _check(m, batch, start_node, goal_node, point, s_in, t_in)
+            for entry, free in zip(batch, checked, strict=True):
+                if entry[5] >= 0:  # remember it in the cone (for later queries too)
+                    k, band, cw = entry[5] // 4, (entry[5] // 2) % 2, entry[5] % 2
+                    m._cones[(entry[3], -1 if cw else 1, band)].status[k] = FREE if free else BLOCKED
+                if free and entry[1] < best[entry[2]]:
+                    best[entry[2]] = entry[1]
+                    heapq.heappush(heap, entry[:5] + (-1,))
+            continue
+        done[u] = True
+        parent[u] = p
+        sigma[u] = su
+        if u == goal_node:
+            break
+        stats["expansions"] += 1
+        ux, uy = xy[u]
+        px, py = point(p)
+        d_in = (ux - px, uy - py)
+        to_goal = (gx - ux, gy - uy)
+        toward_goal = su == 0 or m.departs(u, su, to_goal, d_in)
+        if toward_goal or (t_in and math.hypot(*to_goal) <= _ESCAPE * m.safety):
+            gg = g + math.hypot(gx - ux, gy - uy)
+            if gg < best[goal_node]:
+                heapq.heappush(heap, (gg, gg, goal_node, u, 0, -2))
+        for sc in (su,) if su != 0 else (1, -1):
+            relax(u, g, su, sc, 0, d_in)
+            far = g + m.far_bound(u, sc, (gx, gy))
+            heapq.heappush(heap, (far, g, u, p, su, -3 if sc > 0 else -4))
+    stats["visibility_checks"] += m._checks[0] - checks_before
+    if not done[goal_node]:
+        raise NoPath(
+            "the goal cannot be reached: every way is blocked by obstacles' envelopes",
+            point=(gx, gy),
         )
-    chosen = np.flatnonzero(keep)
-    number = np.full(len(pts), -1, dtype=np.int64)
-    number[chosen] = np.arange(len(chosen))
-    succ = number[nxt[chosen]]
-    pred = number[prv[chosen]]
-    ein_c, eout_c = ein[chosen], eout[chosen]
-    key = np.mod(np.arctan2(ein_c[:, 1], ein_c[:, 0]), math.pi)
-    phi = np.arctan2(cross(ein_c, eout_c), np.einsum("ij,ij->i", ein_c, eout_c))
-    order = np.argsort(key, kind="stable")
-    arrays = [as_points(pts[chosen]), as_points(ein_c), as_points(eout_c), succ, pred, key, phi, key[order], order]
-    for a in arrays:
-        a.setflags(write=False)
-    width = float(phi.max()) if len(phi) else 0.0
-    return StaticMap(envelope, safety, tol, env, arrays[0], workspace, index, shapes, *arrays[1:], width)
+    chain = [goal_node]
+    while chain[-1] != start_node:
+        chain.append(parent[chain[-1]])
+    return as_points([point(v) for v in reversed(chain)]), stats
+
+
+_ESCAPE = 3.0
+"""A start (goal) inside an envelope's overshoot connects to vertices within this many safety
+distances in any direction (the segment's clearance is then checked against the true shapes)."""
+
+_BATCH = 64
+_BATCH_WINDOW = 0.05
+"""Unchecked edges are checked together: up to ``_BATCH`` of them from the top of the heap whose
+``f`` is within ``_BATCH_WINDOW`` (relative) of the first (a few speculative checks for far fewer
+numpy calls)."""
+
+
+def _check(
+    m: StaticMap,
+    batch: list[tuple[float, float, int, int, int, int]],
+    start_node: int,
+    goal_node: int,
+    point: Any,
+    s_in: bool,
+    t_in: bool,
+) -> list[bool]:
+    """Check the edges of heap entries ``batch``; record cone edges' results in their cones."""
+    free = [False] * len(batch)
+    plain: list[int] = []
+    for i, (_, _, v, p, _, _) in enumerate(batch):
+        a_in = s_in and p == start_node
+        b_in = t_in and v == goal_node
+        if a_in or b_in:
+            a = np.asarray(point(p))
+            b = np.asarray(point(v))
+            free[i] = bool(m._free(a[None, :], b[None, :], a_in, b_in)[0])
+        else:
+            plain.append(i)
+    if plain:
+        a = np.array([point(batch[i][3]) for i in plain])
+        b = np.array([point(batch[i][2]) for i in plain])
+        blocked = m.index.blocked(a, b).tolist()
+        for i, bl in zip(plain, blocked, strict=True):
+            free[i] = not bl
+    return free
+
+
+def plan_visibility(env: Environment, *, envelope: str = "exact", budget: Budget | None = None) -> Plan:
+    """Plan with the visibility planner: the shortest static path, timed if obstacles move.
+
+    A static environment's plan drives the shortest path at robot speed without waits
+    (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
+    :func:`planner.timing.plan_timed`.
+
+    Raises
+    ------
+    NoPath, BudgetExceeded, InvalidEnvironment
+    """
+    static_map = prepare(env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget)
+    path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
+    if env.moving_obstacles:
+        from .sipp import plan_timed
+
+        budget = budget or Budget(None)
+        return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)
+    return path_plan(path, env.robot.speed, envelope=envelope, stats=stats)
+
+
+def path_plan(path: Array, speed: float, *, envelope: str, stats: dict[str, Any] | None = None) -> Plan:
+    """A static :class:`Plan` that drives ``path`` ``(k, 2)`` at ``speed`` without waits."""
+    pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(pts) == 1:
+        pts = np.vstack((pts, pts))
+    steps = np.hypot(*np.diff(pts, axis=0).T)
+    times = np.r_[0.0, np.cumsum(steps)] / speed
+    waypoints = np.column_stack((pts, times))
+    waypoints.setflags(write=False)
+    length = float(steps.sum())
+    return Plan(
+        waypoints=waypoints,
+        waits=(),
+        algorithm="visibility",
+        envelope=envelope,
+        lower_bound=length / speed,
+        stats=dict(stats or {}),
+    )

@@ -35,7 +35,9 @@ def check(env: planner.Environment, algorithm: str) -> None:
 @pytest.mark.parametrize("algorithm", ["direction", "visibility"])
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(env=environments())
-def test_random_environments_give_verified_plans_or_honest_errors(algorithm: str, env: planner.Environment) -> None:
+def test_random_environments_give_verified_plans_or_honest_errors(
+    algorithm: str, env: planner.Environment
+) -> None:
     check(env, algorithm)
 
 

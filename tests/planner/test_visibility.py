@@ -1,0 +1,281 @@
+"""The visibility planner: shortest paths that the verifier accepts, as short as a brute-force
+reference, never longer than the paper's, symmetric, and a prepared map that answers many queries."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import planner
+from planner import (
+    Budget,
+    BudgetExceeded,
+    Circle,
+    Environment,
+    NoPath,
+    Obstacle,
+    Robot,
+    Workspace,
+    polygon,
+    rectangle,
+)
+from planner.checks import check_environment
+from planner.envelopes import PATH_LENGTH_BOUND
+from planner.geometry import polyline_length
+from planner.model import Shape
+from planner.visibility import path_plan, plan_visibility, prepare, shortest_path
+from tests.planner.reference import reference_length
+from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
+
+STATIC = [n for n in SCENARIO_NAMES if not load_environment(n).moving_obstacles]
+SMALL = [n for n in STATIC if not n.startswith(("scale", "paper"))]
+
+
+def _reachable(name: str) -> bool:
+    return bool(load_document(name)["expect"]["reachable"])
+
+
+def _verify(env: Environment, plan: planner.Plan) -> None:
+    from planner.verify import verify  # written alongside; imported late on purpose
+
+    report = verify(env, plan)
+    assert report.ok, [v.message for v in report.violations]
+
+
+def _reference(env: Environment, m: planner.visibility.StaticMap) -> float:
+    w = env.workspace
+    box = None if w is None else (w.min_x, w.min_y, w.max_x, w.max_y)
+    return reference_length(
+        m.envelopes.geometry, m.envelopes.points, np.asarray(env.start), np.asarray(env.goal), box, tol=m.tol
+    )
+
+
+def _length(m: planner.visibility.StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
+    return polyline_length(shortest_path(m, a, b)[0])
+
+
+# --- every static scenario --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", [n for n in STATIC if _reachable(n)])
+def test_static_scenarios_give_verified_plans_no_longer_than_the_papers(name: str) -> None:
+    env = load_environment(name)
+    ours = plan_visibility(env, envelope="exact", budget=Budget(30.0))
+    _verify(env, ours)
+    assert ours.algorithm == "visibility"
+    assert ours.lower_bound == pytest.approx(ours.length / env.robot.speed)
+    assert ours.duration == pytest.approx(ours.length / env.robot.speed)
+    assert {"vertices", "expansions", "visibility_checks"} <= set(ours.stats)
+    from planner.direction import plan_direction  # written alongside
+
+    paper = plan_direction(env, envelope="box", budget=Budget(30.0))
+    assert ours.length <= paper.length + 1e-6
+
+
+@pytest.mark.parametrize("name", [n for n in SMALL if _reachable(n)])
+def test_small_scenarios_match_the_brute_force_reference(name: str) -> None:
+    env = load_environment(name)
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    ours = _length(m, env.start, env.goal)
+    assert ours == pytest.approx(_reference(env, m), rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["edge-goal-walled", "edge-gap-narrow"])
+def test_walled_goal_and_narrow_gap_have_no_path(name: str) -> None:
+    env = load_environment(name)
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    with pytest.raises(NoPath):
+        shortest_path(m, env.start, env.goal)
+    assert _reference(env, m) == math.inf
+
+
+def test_a_gap_of_exactly_twice_the_safety_distance_stays_open() -> None:
+    env = load_environment("edge-gap-exact")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    path, _ = shortest_path(m, env.start, env.goal)
+    assert len(path) == 2  # straight through the gap
+    assert m.segment_free(env.start, env.goal)
+
+
+def test_the_u_trap_is_left_around_not_into() -> None:
+    env = load_environment("edge-u-trap")
+    plan = plan_visibility(env, envelope="exact")
+    _verify(env, plan)
+    assert plan.length > math.dist(env.start, env.goal) + 1.0
+
+
+@pytest.mark.parametrize("name", ["edge-large-coords", "edge-no-workspace"])
+def test_large_coordinates_and_no_workspace(name: str) -> None:
+    env = load_environment(name)
+    plan = plan_visibility(env, envelope="exact")
+    _verify(env, plan)
+    if env.workspace is None:
+        assert plan.waypoints[:, 1].min() < 0  # around the wall into negative coordinates
+
+
+def test_box_envelopes_work_too_and_are_never_shorter() -> None:
+    env = load_environment("paper-static")
+    exact = plan_visibility(env, envelope="exact")
+    box = plan_visibility(env, envelope="box")
+    _verify(env, box)
+    assert exact.length <= box.length + 1e-9
+
+
+# --- random scenes ----------------------------------------------------------------------------------
+
+WS = Workspace(0.0, 0.0, 12.0, 8.0)
+ROBOT = Robot(0.2, 0.1, 1.0)
+
+
+@st.composite
+def scene_shapes(draw: st.DrawFn) -> Shape:
+    """A rectangle, disc or star-shaped (convex or concave) polygon between start and goal."""
+    cx, cy = draw(st.floats(2.5, 9.5)), draw(st.floats(0.5, 7.5))
+    kind = draw(st.sampled_from(["rectangle", "circle", "polygon", "polygon"]))
+    if kind == "rectangle":
+        w, h = draw(st.floats(0.2, 3.0)), draw(st.floats(0.2, 3.0))
+        return rectangle((cx - w / 2, cy - h / 2), (cx + w / 2, cy + h / 2))
+    if kind == "circle":
+        return Circle(np.array([cx, cy]), draw(st.floats(0.1, 1.2)))
+    n = draw(st.integers(3, 8))
+    gaps = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
+    angles = np.cumsum(gaps) / gaps.sum() * 2 * math.pi
+    radii = np.array(draw(st.lists(st.floats(0.3, 1.8), min_size=n, max_size=n)))
+    return polygon(np.column_stack((cx + radii * np.cos(angles), cy + radii * np.sin(angles))))
+
+
+@st.composite
+def scenes(draw: st.DrawFn) -> Environment:
+    count = draw(st.integers(3, 8))
+    obstacles = tuple(Obstacle(f"o{i}", draw(scene_shapes())) for i in range(count))
+    # Start and goal on opposite sides, so most paths must find their way around obstacles.
+    start = (draw(st.floats(0.3, 2.0)), draw(st.floats(0.3, 7.7)))
+    goal = (draw(st.floats(10.0, 11.7)), draw(st.floats(0.3, 7.7)))
+    env = Environment(ROBOT, start, goal, obstacles, WS)
+    try:
+        check_environment(env)
+    except planner.PlannerError:
+        assume(False)
+    return env
+
+
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+)
+@given(env=scenes())
+def test_random_scenes_match_the_reference_verify_and_are_symmetric(env: Environment) -> None:
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    ref = _reference(env, m)
+    if math.isinf(ref):
+        with pytest.raises(NoPath):
+            shortest_path(m, env.start, env.goal)
+        return
+    path, _ = shortest_path(m, env.start, env.goal)
+    ours = polyline_length(path)
+    assert ours <= ref * (1 + PATH_LENGTH_BOUND) + 1e-9
+    assert ours >= ref * (1 - 1e-9) - 1e-9  # the reference is optimal over all ring vertices
+    _verify(env, path_plan(path, env.robot.speed, envelope="exact"))
+    back = _length(m, env.goal, env.start)
+    assert back == pytest.approx(ours, rel=1e-9, abs=1e-9)
+
+
+# --- the prepared map -------------------------------------------------------------------------------
+
+
+def test_a_prepared_map_answers_many_queries_like_fresh_ones() -> None:
+    env = load_environment("paper-static")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    queries = [((17.0, 1.0), (2.0, 11.0)), ((1.0, 6.0), (18.0, 6.0)), ((17.0, 1.0), (2.0, 11.0))]
+    for a, b in queries:
+        fresh = prepare(env.obstacles, env.robot, workspace=env.workspace)
+        assert _length(m, a, b) == pytest.approx(_length(fresh, a, b), rel=1e-12)
+
+
+def test_the_map_exposes_vertices_visibility_and_neighbours() -> None:
+    env = load_environment("paper-static")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    w = env.workspace
+    assert w is not None
+    assert m.vertices.shape[1] == 2 and not m.vertices.flags.writeable
+    assert np.all(
+        (m.vertices >= [w.min_x - m.tol, w.min_y - m.tol])
+        & (m.vertices <= [w.max_x + m.tol, w.max_y + m.tol])
+    )
+    seen = m.visible_from(env.start)
+    assert len(seen) > 0
+    assert all(m.segment_free(env.start, m.vertices[v]) for v in seen)
+    u = int(seen[0])
+    nbrs = m.neighbours(u)
+    assert len(nbrs) > 0
+    assert all(m.segment_free(m.vertices[u], m.vertices[v]) for v in nbrs)
+    assert m.point_free(env.start) and not m.point_free((5.0, 5.2))  # drum's centre
+
+
+def test_segments_may_touch_and_run_along_envelopes_but_not_cross_them() -> None:
+    env = load_environment("edge-touching-line")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    # The box's envelope edge lies on y = 3 (up to the build tolerance): along it is fine.
+    assert m.segment_free((3.0, 3.0), (7.0, 3.0))
+    assert not m.segment_free((3.0, 3.1), (7.0, 3.1))
+    assert not m.segment_free((-1.0, 3.0), (2.0, 3.0))  # leaves the workspace
+
+
+def test_a_start_in_the_arcs_overshoot_still_leaves() -> None:
+    disc = Circle(np.array([5.0, 4.0]), 1.0)
+    robot = Robot(0.3, 0.2, 1.0)
+    # On the ray through a vertex of the circumscribed 63-gon, just outside the true offset.
+    start = (5.0 + (1.0 + robot.safety) * 1.0005, 4.0)
+    env = Environment(robot, start, (0.5, 4.0), (Obstacle("disc", disc),), Workspace(0, 0, 10, 8))
+    check_environment(env)
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    assert not m.point_free(start)  # inside the polygonal envelope...
+    plan = plan_visibility(env, envelope="exact")
+    _verify(env, plan)  # ...yet the plan is valid
+
+
+def test_a_start_too_close_escapes_without_getting_closer() -> None:
+    # planner.plan refuses it (StartBlocked); the prepared map itself lets it back away.
+    disc = Circle(np.array([5.0, 4.0]), 1.0)
+    env = Environment(ROBOT, (5.0, 5.1), (0.5, 4.0), (Obstacle("disc", disc),), WS)
+    with pytest.raises(planner.StartBlocked):
+        planner.plan(env)
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    path, _ = shortest_path(m, env.start, env.goal)
+    t = np.linspace(0.0, 1.0, 201)[:, None]
+    first = path[0] + t * (path[1] - path[0])
+    assert disc.distance(first).min() >= disc.distance(path[0]) - 1e-9
+    for i in range(1, len(path) - 1):
+        piece = path[i] + t * (path[i + 1] - path[i])
+        assert disc.distance(piece).min() >= ROBOT.safety - 1e-6
+
+
+def test_a_walled_in_start_has_no_path() -> None:
+    env = load_environment("edge-goal-walled")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    with pytest.raises(NoPath):
+        shortest_path(m, env.goal, env.start)
+
+
+def test_the_budget_is_honoured() -> None:
+    env = load_environment("scale-100")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    with pytest.raises(BudgetExceeded):
+        shortest_path(m, env.start, env.goal, budget=Budget(0.0, stride=1))
+
+
+def test_start_equal_to_goal_and_empty_scenes() -> None:
+    env = load_environment("edge-empty")
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    assert len(shortest_path(m, env.start, env.start)[0]) == 1
+    path, stats = shortest_path(m, env.start, env.goal)
+    assert len(path) == 2 and stats["vertices"] == 0
+
+
+def test_unknown_envelope_is_invalid() -> None:
+    env = load_environment("edge-empty")
+    with pytest.raises(planner.InvalidEnvironment):
+        prepare(env.obstacles, env.robot, envelope="round")
