@@ -5,10 +5,11 @@ This is the only place with an ``orientation`` test, a distance function or a to
 
 Tolerance
 ---------
-One named tolerance, :func:`tolerance`, scaled by the scene's extent: ``REL_TOL * max(1, extent)``.
-Coordinates of 1e5 m keep about 1e-11 m of absolute precision in float64, so 1e-9 relative is far
-above rounding noise and far below the format's touching tolerance of 1e-6 m
-(:data:`TOUCH_TOL`), which only the verifier applies.
+One named tolerance, :func:`tolerance`, scaled by the scene's extent,
+``REL_TOL * max(1, extent)``, and capped at a tenth of the format's touching tolerance of 1e-6 m
+(:data:`TOUCH_TOL`), so that what a planner lets pass as "touching" always stays valid for the
+verifier. Coordinates of 1e5 m keep about 1e-11 m of absolute precision in float64, so the capped
+1e-7 m there is still far above rounding noise.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ still counts as touching. Only the verifier uses it; planners aim for exact clea
 
 def tolerance(extent: float) -> float:
     """The planners' absolute tolerance for a scene whose coordinates reach ``extent`` metres."""
-    return REL_TOL * max(1.0, float(extent))
+    return min(REL_TOL * max(1.0, float(extent)), 0.1 * TOUCH_TOL)
 
 
 def as_points(values: Iterable[Iterable[float]] | Array) -> Array:

@@ -59,10 +59,11 @@ def hits(a: tuple[float, float], b: tuple[float, float], poly: Array = U) -> boo
 # --- tolerance, orientation, areas -------------------------------------------------------------
 
 
-def test_tolerance_scales_with_the_extent_but_never_below_the_relative_tolerance() -> None:
+def test_tolerance_scales_with_the_extent_between_the_relative_and_a_tenth_of_touching() -> None:
     assert tolerance(0.0) == REL_TOL
     assert tolerance(0.5) == REL_TOL
-    assert tolerance(1e5) == pytest.approx(1e-4)
+    assert tolerance(20.0) == pytest.approx(2e-8)
+    assert tolerance(1e5) == pytest.approx(0.1 * TOUCH_TOL)  # capped: touching stays valid
     assert REL_TOL < TOUCH_TOL
 
 
