@@ -134,7 +134,9 @@ def _server(workers: int, log_level: str) -> Iterator[str]:
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("DETOUR_")}
     process = subprocess.Popen(
-        [*_detour(), "serve", "--port", str(port), "--workers", str(workers), "--log-level", log_level],
+        # HTTP only (Zenoh would listen on its fixed default port; benchmarks/zenoh_rtt.py covers it)
+        [*_detour(), "serve", "--port", str(port), "--workers", str(workers), "--log-level", log_level]
+        + ["--no-zenoh"],
         env=env,
         start_new_session=True,
     )

@@ -3,8 +3,9 @@
 ``create_app(settings)`` wires the routes (:mod:`service.http`), the exception handlers that turn
 every failure into an error document from the one table (:mod:`service.errors`) — so no input gets
 a stack trace, a module path or a bare framework error — the ASGI middleware (load shedding, body
-limit, request log, metrics) and CORS where configured. The lifespan warms the planners up once and
-then reports ready.
+limit, request log, metrics) and CORS where configured. The lifespan warms the planners up once,
+starts the Zenoh replica when ``settings.zenoh.enabled`` (:mod:`service.zenoh_adapter`; its state is
+the ``zenoh`` check of ``/readyz``), then reports ready; on shutdown it closes the Zenoh session.
 
 uvicorn builds it with ``factory=True`` (``service.app:create_app``), in each worker process.
 """
@@ -41,6 +42,7 @@ from .http import Readiness, ServiceState, build_router, document_response
 from .metrics import Metrics
 from .middleware import ServiceMiddleware
 from .settings import Settings, get_settings
+from .zenoh_adapter import ZenohAdapter
 
 __all__ = ["create_app", "load_examples", "BUNDLED_EXAMPLES"]
 
@@ -106,10 +108,26 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     # Only the planning endpoints are plain ``def``, so only they use this pool.
     anyio.to_thread.current_default_thread_limiter().total_tokens = state.settings.planning_threads
     await anyio.to_thread.run_sync(_warm_up, state.readiness)
+    if state.settings.zenoh.enabled:
+        state.zenoh = ZenohAdapter(state.settings, metrics=state.metrics)
+        await anyio.to_thread.run_sync(_start_zenoh, state.zenoh, state.readiness)
     try:
         yield
     finally:
+        if state.zenoh is not None:
+            await anyio.to_thread.run_sync(state.zenoh.close)
+            state.readiness.checks["zenoh"] = state.zenoh.state
         state.metrics.close()
+
+
+def _start_zenoh(adapter: ZenohAdapter, readiness: Readiness) -> None:
+    """Start the Zenoh replica; a failure is logged and leaves HTTP serving but not ready."""
+    readiness.checks["zenoh"] = adapter.state
+    try:
+        adapter.start()
+    except Exception as exc:
+        logger.error("Zenoh transport not started: %s: %s", type(exc).__name__, exc)
+    readiness.checks["zenoh"] = adapter.state
 
 
 def _install_exception_handlers(app: FastAPI) -> None:

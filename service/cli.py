@@ -9,12 +9,15 @@ internal error.
 ``detour compare SCENARIO.json`` plans with both planners and prints them side by side.
 
 ``detour serve`` runs uvicorn with the app factory; its flags override the ``DETOUR_*`` environment.
+It serves Zenoh beside HTTP (peer mode, listening on ``tcp/127.0.0.1:7447``, multicast scouting and
+gossip off) unless told ``--no-zenoh`` or ``DETOUR_ZENOH__ENABLED=false``; see ``docs/zenoh.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import json
 import logging
 import os
 import sys
@@ -192,6 +195,22 @@ def _multiprocess_metrics(workers: int) -> Iterator[None]:
             del os.environ["PROMETHEUS_MULTIPROC_DIR"]
 
 
+def _zenoh_environment(args: argparse.Namespace) -> None:
+    """Write the Zenoh flags into ``DETOUR_ZENOH__*``; ``serve`` enables Zenoh unless told not to."""
+    if args.zenoh is not None:
+        os.environ["DETOUR_ZENOH__ENABLED"] = "true" if args.zenoh else "false"
+    else:
+        os.environ.setdefault("DETOUR_ZENOH__ENABLED", "true")
+    lists = {"LISTEN": args.zenoh_listen, "CONNECT": args.zenoh_connect}
+    for name, endpoints in lists.items():
+        if endpoints:
+            os.environ[f"DETOUR_ZENOH__{name}"] = json.dumps(endpoints)
+    values = {"MODE": args.zenoh_mode, "PREFIX": args.zenoh_prefix, "CONFIG_FILE": args.zenoh_config}
+    for name, value in values.items():
+        if value is not None:
+            os.environ[f"DETOUR_ZENOH__{name}"] = str(value.resolve() if isinstance(value, Path) else value)
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     # Flags become DETOUR_* variables: uvicorn's worker processes build their own app from the
     # environment, so that is the one way to hand them the same settings.
@@ -199,8 +218,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     for name, value in flags.items():
         if value is not None:
             os.environ[f"DETOUR_{name.upper()}"] = str(value)
-    # Zenoh flags (the adapter is a later issue) belong here, written the same way into
-    # DETOUR_ZENOH__ENABLED / __MODE / __LISTEN / __CONNECT / __PREFIX / __CONFIG_FILE.
+    _zenoh_environment(args)
     get_settings.cache_clear()
     try:
         settings = get_settings()
@@ -249,8 +267,29 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=int, help="default 8000")
     serve.add_argument("--workers", type=int, help="worker processes, default 1")
     serve.add_argument("--log-level", choices=("critical", "error", "warning", "info", "debug"))
-    # Zenoh flags go into their own group here (later issue): --zenoh, --zenoh-mode, --zenoh-listen,
-    # --zenoh-connect, --zenoh-prefix, --zenoh-config.
+    zenoh = serve.add_argument_group(
+        "Zenoh", "the Zenoh transport, on by default (multicast scouting and gossip stay off)"
+    )
+    zenoh.add_argument(
+        "--zenoh", action=argparse.BooleanOptionalAction, default=None, help="serve Zenoh (default: yes)"
+    )
+    zenoh.add_argument("--zenoh-mode", choices=("peer", "client"), help="default peer")
+    zenoh.add_argument(
+        "--zenoh-listen",
+        action="append",
+        metavar="ENDPOINT",
+        help="repeatable; default tcp/127.0.0.1:7447 (env DETOUR_ZENOH_LISTEN)",
+    )
+    zenoh.add_argument(
+        "--zenoh-connect",
+        action="append",
+        metavar="ENDPOINT",
+        help="repeatable, e.g. tcp/127.0.0.1:7448 or a router (env DETOUR_ZENOH_CONNECT)",
+    )
+    zenoh.add_argument("--zenoh-prefix", metavar="KEY", help="key expression prefix, default detour")
+    zenoh.add_argument(
+        "--zenoh-config", type=Path, metavar="FILE", help="a Zenoh JSON5 config file for everything else"
+    )
     serve.set_defaults(run=_cmd_serve)
     return parser
 

@@ -16,6 +16,7 @@ Documents are plain JSON values; :func:`dump_document` writes them with pydantic
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Sequence
@@ -161,8 +162,23 @@ def handle_plan_object(
     try:
         request = PlanRequest.model_validate(obj)
     except ValidationError as exc:
-        return Outcome(*error_outcome(from_validation_errors(exc.errors()), request_id=request_id_of(obj)))
+        errors = _errors_as_http(obj) or list(exc.errors())
+        return Outcome(*error_outcome(from_validation_errors(errors), request_id=request_id_of(obj)))
     return handle_plan(request, settings=settings, observer=observer)
+
+
+def _errors_as_http(obj: Any) -> list[Any]:
+    """The validation errors of an invalid request as FastAPI words them.
+
+    FastAPI validates bodies with ``from_attributes``, which words a non-object differently
+    ("a valid dictionary or object to extract fields from"); validating again that way, on the
+    failure path only, keeps the documents of every transport identical (it is slower on success).
+    """
+    try:
+        PlanRequest.model_validate(obj, from_attributes=True)
+    except ValidationError as exc:
+        return list(exc.errors())
+    return []
 
 
 def _parse(payload: bytes, settings: Settings) -> Any:
@@ -171,10 +187,28 @@ def _parse(payload: bytes, settings: Settings) -> Any:
         raise TooLarge(
             f"the body has {len(payload)} bytes; this server accepts at most {settings.max_body_bytes}"
         )
+    if not payload:
+        raise MalformedBody("a JSON request body is required")
     try:
         return pydantic_core.from_json(payload)
-    except ValueError as exc:  # includes the parser's nesting limit: deep junk fails here, cheaply
-        raise MalformedBody(f"the body is not valid JSON: {exc}") from None
+    except ValueError:  # includes the parser's nesting limit: deep junk fails here, cheaply
+        return _parse_as_http(payload)
+
+
+def _parse_as_http(payload: bytes) -> Any:
+    """What HTTP makes of a body the fast parser refused: its value, or its error, worded alike.
+
+    FastAPI parses request bodies with the standard library's :mod:`json`, and a message transport
+    must answer the very document HTTP does; so the (rare, bounded by the body limit) failure is
+    parsed again with that parser — which also accepts a few bodies the fast one does not (a UTF-8
+    byte-order mark, a lone surrogate escape).
+    """
+    try:
+        return json.loads(payload)
+    except json.JSONDecodeError as exc:
+        raise MalformedBody(f"the body is not valid JSON at character {exc.pos}: {exc.msg}") from None
+    except (RecursionError, ValueError):  # FastAPI answers these with its generic 400
+        raise MalformedBody("the body could not be parsed as JSON") from None
 
 
 def handle_plan_bytes(

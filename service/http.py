@@ -15,7 +15,7 @@ to validate each response again (the test suite and the fuzzer check the documen
 import hmac
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from fastapi import APIRouter, Body, Depends, Request, Response
 from fastapi.openapi.models import Example
@@ -28,6 +28,9 @@ from . import core
 from .errors import Unauthorized
 from .metrics import CONTENT_TYPE, Metrics
 from .settings import Settings
+
+if TYPE_CHECKING:
+    from .zenoh_adapter import ZenohAdapter
 
 __all__ = ["ServiceState", "Readiness", "build_router", "document_response", "service_state"]
 
@@ -50,6 +53,7 @@ class ServiceState:
     settings: Settings
     metrics: Metrics
     readiness: Readiness = field(default_factory=Readiness)
+    zenoh: "ZenohAdapter | None" = None  # the Zenoh replica, when enabled and started
 
 
 def service_state(request: Request) -> ServiceState:

@@ -1,4 +1,4 @@
-"""Prometheus metrics of one app: requests, planning time, in-flight requests.
+"""Prometheus metrics of one app: requests (HTTP and Zenoh), planning time, in-flight requests.
 
 Each app gets its own registry, so tests can build many apps in one process. Under
 ``detour serve --workers N`` (N > 1) the CLI sets ``PROMETHEUS_MULTIPROC_DIR`` before the workers
@@ -57,6 +57,12 @@ class Metrics:
             "detour_plans",
             "planner calls by algorithm and outcome code ('ok' or the error code)",
             ["algorithm", "code"],
+            registry=self.registry,
+        )
+        self.zenoh_requests = Counter(
+            "detour_zenoh_requests",
+            "Zenoh requests by path ('query' or 'pubsub') and the HTTP status of their answer",
+            ["path", "status"],
             registry=self.registry,
         )
         if self.multiprocess_dir is None:

@@ -7,16 +7,23 @@ worker processes, which build their own app, see them too).
 
 Names: ``DETOUR_PORT=9000``, ``DETOUR_API_TOKEN=...``, ``DETOUR_CORS_ORIGINS=https://a,https://b``
 (commas or a JSON list), nested Zenoh settings with a double underscore: ``DETOUR_ZENOH__MODE=client``.
+The two Zenoh endpoint lists also answer to the single-underscore names the Zenoh issue gives them,
+``DETOUR_ZENOH_LISTEN`` and ``DETOUR_ZENOH_CONNECT`` (the double-underscore names win when both are
+set).
 """
 
 from __future__ import annotations
 
+import json
+import os
+import re
 from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator
-from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from pydantic.fields import FieldInfo
+from pydantic_settings import BaseSettings, NoDecode, PydanticBaseSettingsSource, SettingsConfigDict
 
 from schemas.environment import DEFAULT_LIMITS, MAX_BATCH
 
@@ -33,15 +40,24 @@ def _split(value: Any) -> Any:
     if isinstance(value, str):
         text = value.strip()
         if text.startswith("["):
-            import json
-
             return json.loads(text)
         return [item.strip() for item in text.split(",") if item.strip()]
     return value
 
 
+# One or more key-expression chunks without wildcards or special characters: the prefix is joined
+# with fixed suffixes ("<prefix>/plan", ...), so it must itself be a plain, canonical key.
+_PREFIX = re.compile(r"[A-Za-z0-9_.\-]+(/[A-Za-z0-9_.\-]+)*")
+
+
 class ZenohSettings(BaseModel):
-    """The Zenoh transport (its adapter is a later issue; the settings are fixed here already)."""
+    """The Zenoh transport (:mod:`service.zenoh_adapter`).
+
+    ``enabled`` is off for an app built in a program or a test (no socket opened unasked);
+    ``detour serve`` turns it on unless told ``--no-zenoh`` or ``DETOUR_ZENOH__ENABLED=false``.
+    ``listen``, ``connect`` and ``mode`` left at their defaults give way to a ``config_file`` that
+    sets them; see :func:`service.zenoh_config.build_config` for the whole rule.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     enabled: bool = False
@@ -50,8 +66,37 @@ class ZenohSettings(BaseModel):
     connect: CommaList = Field(default_factory=list)
     prefix: str = Field("detour", min_length=1, description="key expression prefix of the queryables")
     config_file: Path | None = None
+    threads: int = Field(
+        2, ge=1, le=64, description="threads that plan Zenoh requests (never Zenoh's own threads)"
+    )
+    queue_size: int = Field(
+        64, ge=1, le=100_000, description="Zenoh requests waiting for a thread; beyond: 'overloaded'"
+    )
 
     _lists = field_validator("listen", "connect", mode="before")(_split)
+
+    @field_validator("prefix")
+    @classmethod
+    def _plain_key(cls, value: str) -> str:
+        if not _PREFIX.fullmatch(value):
+            raise ValueError("must be a plain key expression such as 'detour' or 'site/detour'")
+        return value
+
+
+class _ZenohEndpointAliases(PydanticBaseSettingsSource):
+    """``DETOUR_ZENOH_LISTEN`` / ``DETOUR_ZENOH_CONNECT``: the names the Zenoh issue promises.
+
+    Ranked below the regular environment source, so ``DETOUR_ZENOH__LISTEN`` wins over its alias.
+    """
+
+    ALIASES = {"DETOUR_ZENOH_LISTEN": "listen", "DETOUR_ZENOH_CONNECT": "connect"}
+
+    def get_field_value(self, field: FieldInfo, field_name: str) -> tuple[Any, str, bool]:
+        return None, field_name, False  # unused: __call__ reads the two variables itself
+
+    def __call__(self) -> dict[str, Any]:
+        found = {key: os.environ[name] for name, key in self.ALIASES.items() if os.environ.get(name)}
+        return {"zenoh": found} if found else {}
 
 
 class Settings(BaseSettings):
@@ -95,6 +140,18 @@ class Settings(BaseSettings):
     zenoh: ZenohSettings = Field(default_factory=ZenohSettings)
 
     _lists = field_validator("cors_origins", mode="before")(_split)
+
+    @classmethod
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        aliases = _ZenohEndpointAliases(settings_cls)
+        return init_settings, env_settings, aliases, dotenv_settings, file_secret_settings
 
 
 @lru_cache(maxsize=1)

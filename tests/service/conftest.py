@@ -23,6 +23,11 @@ def _clean_environment(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
             monkeypatch.delenv(name)
     get_settings.cache_clear()
     yield
+    # `detour serve` writes its flags into os.environ (uvicorn's workers read them there): drop what
+    # a test's CLI call wrote, so it reaches no later test (monkeypatch then restores the machine's).
+    for name in list(os.environ):
+        if name.startswith("DETOUR_") or name == "PROMETHEUS_MULTIPROC_DIR":
+            del os.environ[name]
     get_settings.cache_clear()
 
 

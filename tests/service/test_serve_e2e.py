@@ -75,7 +75,10 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log = tmp_path_factory.mktemp("serve") / "serve.log"
     with log.open("wb") as sink:
         process = subprocess.Popen(
-            [*detour_command(), "serve", "--port", str(port), "--workers", "2", "--log-level", "warning"],
+            # HTTP only: Zenoh would listen on its fixed default port (test_zenoh_replicas.py runs
+            # replicas on free ports)
+            [*detour_command(), "serve", "--port", str(port), "--workers", "2", "--log-level", "warning"]
+            + ["--no-zenoh"],
             stdout=sink,
             stderr=subprocess.STDOUT,
             env=env,

@@ -1,0 +1,300 @@
+"""The Zenoh transport of one replica: queryables, the robots' pub/sub path and a liveliness token.
+
+What a replica declares (keys in :mod:`service.zenoh_keys`, prefix ``detour`` by default):
+
+* queryable ``detour/plan`` with ``complete=True`` on every replica — Zenoh sends each query to one
+  of them, so it is a hot standby for plain clients rather than a way to spread load;
+* queryable ``detour/replicas/<id>/plan`` — this replica only; :mod:`service.client` spreads its
+  queries over these and retries on another replica when one does not answer;
+* liveliness token ``detour/replicas/<id>``, declared last (when everything else is ready) and
+  withdrawn first on shutdown, so the live set never names a replica that cannot answer;
+* subscriber ``detour/robots/*/request`` — each replica answers only the robots it owns by
+  rendezvous hashing of the robot id over the live replica set (:mod:`service.replicas`), on
+  ``detour/robots/<robot>/plan``.
+
+The replica id is the session's Zenoh id: unique per process, so every uvicorn worker is a replica.
+
+Answers are the documents of HTTP, made by the same pure ``bytes -> bytes`` step
+(:func:`answer`, i.e. :func:`service.core.handle_plan_bytes`): a plan or ``no_path`` is a normal
+reply; every error is ``reply_err`` with HTTP's error document (encoding ``application/json``).
+Normal replies carry the replica id as their attachment (how a client, or a test, sees who answered).
+
+Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback copies the
+payload into a bounded queue with a non-blocking put and returns; :attr:`ZenohSettings.threads`
+threads drain it. When the queue is full the callback answers ``overloaded`` at once. Zenoh's own
+``FifoChannel`` is not used because a full one blocks the Zenoh thread that pushes into it — the
+stall this design exists to avoid.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import pydantic_core
+import zenoh
+
+from . import core
+from .errors import Overloaded, error_outcome, request_id_of
+from .metrics import Metrics
+from .replicas import LiveReplicas, owner_of
+from .settings import Settings
+from .zenoh_config import open_session
+from .zenoh_keys import Keys
+
+__all__ = ["Answer", "ZenohAdapter", "answer", "refusal", "JSON", "BUSY_MESSAGE", "STOPPING_MESSAGE"]
+
+logger = logging.getLogger(__name__)
+
+JSON = zenoh.Encoding.APPLICATION_JSON
+BUSY_MESSAGE = "the server is busy; retry shortly"
+STOPPING_MESSAGE = "the server is shutting down; retry on another replica"
+
+_ECHO_LIMIT = 65_536
+"""Largest payload parsed on a Zenoh thread to echo its ``request_id`` in a refusal."""
+
+_SETTLE_SECONDS = 1.0
+"""How long start-up may wait for the network's liveliness tokens."""
+
+
+@dataclass(frozen=True, slots=True)
+class Answer:
+    """What to send for one request: a normal reply (``ok``: a plan or ``no_path``) or an error."""
+
+    ok: bool
+    body: bytes
+    status: int
+
+
+def answer(payload: bytes, *, settings: Settings, metrics: Metrics | None = None) -> Answer:
+    """The pure step of the Zenoh transport: request bytes in, the reply to send out.
+
+    Exactly HTTP's ``POST /v1/plan``: the same status decides, the same document is sent.
+    """
+    status, body = core.handle_plan_bytes(payload, settings=settings, observer=metrics)
+    return Answer(ok=status == 200, body=body, status=status)
+
+
+def refusal(payload: bytes, message: str = BUSY_MESSAGE) -> Answer:
+    """The ``overloaded`` answer for a request that cannot be queued (cheap: runs on Zenoh's thread).
+
+    The request's ``request_id`` is echoed when the payload is small enough to parse here.
+    """
+    rid = None
+    if len(payload) <= _ECHO_LIMIT:
+        try:
+            rid = request_id_of(pydantic_core.from_json(payload))
+        except ValueError:
+            pass
+    status, document = error_outcome(Overloaded(message), request_id=rid)
+    return Answer(ok=False, body=core.dump_document(document), status=status)
+
+
+@dataclass(slots=True)
+class _Job:
+    """One request waiting for a planning thread: a query to reply to, or a robot to publish to."""
+
+    payload: bytes
+    query: zenoh.Query | None = None
+    reply_key: str = ""
+    robot: str | None = None
+
+    @property
+    def path(self) -> str:
+        return "query" if self.query is not None else "pubsub"
+
+
+class ZenohAdapter:
+    """One replica on a Zenoh network (see the module docstring). ``start()``, later ``close()``.
+
+    Parameters
+    ----------
+    settings
+        The service settings; ``settings.zenoh`` configures the session, the limits and the
+        budgets are the same as HTTP's.
+    metrics
+        Where to count planner calls and Zenoh requests (the app's); ``None`` counts nothing.
+    """
+
+    def __init__(self, settings: Settings, *, metrics: Metrics | None = None) -> None:
+        self.settings = settings
+        self.keys = Keys(settings.zenoh.prefix)
+        self.metrics = metrics
+        self.state = "starting"
+        self.network: dict[str, Any] = {}
+        self.shared_listen = False
+        self._session: zenoh.Session | None = None
+        self._replica_id = ""
+        self._live: LiveReplicas | None = None
+        self._declared: list[Any] = []
+        self._token: zenoh.LivelinessToken | None = None
+        self._queue: queue.Queue[_Job | None] = queue.Queue(maxsize=settings.zenoh.queue_size)
+        self._threads: list[threading.Thread] = []
+        self._stopping = threading.Event()
+
+    # --- life cycle ---------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Open the session and declare everything; the liveliness token last.
+
+        Raises whatever opening the session raises (:class:`zenoh.ZError`, ``ValueError`` for a
+        configuration Detour refuses); nothing is left open then.
+        """
+        try:
+            opened = open_session(self.settings.zenoh, share_taken_listen=self.settings.workers > 1)
+            self._session, self.network, self.shared_listen = (
+                opened.session,
+                opened.config,
+                opened.shared_listen,
+            )
+            self._replica_id = str(opened.session.zid())
+            self._live = LiveReplicas(
+                opened.session, self.keys.prefix, always=self._replica_id, sync_timeout=_SETTLE_SECONDS
+            )
+            for i in range(self.settings.zenoh.threads):
+                thread = threading.Thread(target=self._work, name=f"detour-zenoh-{i}", daemon=True)
+                thread.start()
+                self._threads.append(thread)
+            session = opened.session
+            self._declared = [
+                session.declare_queryable(self.keys.plan, self._on_query(self.keys.plan), complete=True),
+                session.declare_queryable(
+                    self.keys.replica_plan(self._replica_id),
+                    self._on_query(self.keys.replica_plan(self._replica_id)),
+                    complete=True,
+                ),
+                session.declare_subscriber(self.keys.robot_requests, self._on_request),
+            ]
+            self._token = session.liveliness().declare_token(self.keys.replica(self._replica_id))
+        except BaseException as exc:
+            self.state = f"unavailable ({type(exc).__name__})"
+            self.close()  # whatever was opened or declared so far
+            raise
+        self.state = "ok"
+        logger.info(
+            "Zenoh replica %s up: %s mode, listen %s, connect %s, prefix %r",
+            self._replica_id,
+            self.network["mode"],
+            ", ".join(self.network["listen"]) or "nothing",
+            ", ".join(self.network["connect"]) or "nothing",
+            self.keys.prefix,
+        )
+
+    def close(self) -> None:
+        """Withdraw the token, undeclare, answer what is queued with ``overloaded``, close.
+
+        Idempotent. Waits for plans already running (at most their budget).
+        """
+        for entity in [self._token, *reversed(self._declared)]:
+            if entity is not None:
+                try:
+                    entity.undeclare()
+                except zenoh.ZError:
+                    pass
+        self._token, self._declared = None, []
+        self._stopping.set()
+        for _ in self._threads:
+            self._queue.put(None)  # workers drain (refusing) what is queued, so this never waits long
+        for thread in self._threads:
+            thread.join(timeout=self.settings.max_time_budget_ms / 1000.0 + 5.0)
+        self._threads = []
+        while True:  # what a callback queued while the workers were stopping
+            try:
+                job = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if job is not None:
+                self._send(job, refusal(job.payload, STOPPING_MESSAGE))
+        if self._live is not None:
+            self._live.close()
+            self._live = None
+        if self._session is not None:
+            self._session.close()  # type: ignore[no-untyped-call]
+            self._session = None
+        if self.state == "ok":
+            self.state = "closed"
+
+    def __enter__(self) -> ZenohAdapter:
+        self.start()
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    # --- what the replica is ------------------------------------------------------------------
+
+    @property
+    def replica_id(self) -> str:
+        """This replica's id (its session's Zenoh id); empty before :meth:`start`."""
+        return self._replica_id
+
+    @property
+    def live(self) -> frozenset[str]:
+        """The live replicas this one knows of, itself included."""
+        return self._live.ids if self._live is not None else frozenset()
+
+    def owns(self, robot_id: str) -> bool:
+        """Whether this replica answers ``robot_id``'s pub/sub requests (rendezvous over :attr:`live`)."""
+        return owner_of(robot_id, self.live) == self._replica_id
+
+    @property
+    def pending(self) -> int:
+        """Requests queued for a planning thread (approximate, for tests and metrics)."""
+        return self._queue.qsize()
+
+    # --- on Zenoh's threads: copy, queue, return ------------------------------------------------
+
+    def _on_query(self, reply_key: str) -> Callable[[zenoh.Query], None]:
+        def on_query(query: zenoh.Query) -> None:
+            payload = query.payload
+            self._submit(_Job(payload.to_bytes() if payload is not None else b"", query, reply_key))
+
+        return on_query
+
+    def _on_request(self, sample: zenoh.Sample) -> None:
+        if sample.kind != zenoh.SampleKind.PUT:  # a delete on a request key asks nothing
+            return
+        robot = self.keys.robot_of(str(sample.key_expr))
+        if robot is not None and self.owns(robot):
+            self._submit(_Job(sample.payload.to_bytes(), robot=robot))
+
+    def _submit(self, job: _Job) -> None:
+        if self._stopping.is_set():
+            self._send(job, refusal(job.payload, STOPPING_MESSAGE))
+            return
+        try:
+            self._queue.put_nowait(job)
+        except queue.Full:
+            self._send(job, refusal(job.payload))
+
+    # --- on the planning threads ----------------------------------------------------------------
+
+    def _work(self) -> None:
+        while (job := self._queue.get()) is not None:
+            if self._stopping.is_set():
+                result = refusal(job.payload, STOPPING_MESSAGE)
+            else:
+                result = answer(job.payload, settings=self.settings, metrics=self.metrics)
+            self._send(job, result)
+
+    def _send(self, job: _Job, result: Answer) -> None:
+        """Reply to the query or publish to the robot; a failure to send is logged, never raised."""
+        try:
+            if job.query is not None:
+                with job.query as query:  # drops it: the querier's get completes at once
+                    if result.ok:
+                        query.reply(job.reply_key, result.body, encoding=JSON, attachment=self._replica_id)
+                    else:
+                        query.reply_err(result.body, encoding=JSON)
+            elif job.robot is not None and self._session is not None:
+                self._session.put(
+                    self.keys.robot_plan(job.robot), result.body, encoding=JSON, attachment=self._replica_id
+                )
+        except Exception:  # e.g. the session closed under us; the requester will retry elsewhere
+            logger.warning("could not send a Zenoh answer", exc_info=True)
+        if self.metrics is not None:
+            self.metrics.zenoh_requests.labels(job.path, str(result.status)).inc()
