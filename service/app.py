@@ -42,6 +42,7 @@ from .http import Readiness, ServiceState, build_router, document_response
 from .metrics import Metrics
 from .middleware import ServiceMiddleware
 from .settings import Settings, get_settings
+from .viewer import router as viewer_router
 from .zenoh_adapter import ZenohAdapter
 
 __all__ = ["create_app", "load_examples", "BUNDLED_EXAMPLES"]
@@ -179,6 +180,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.detour = ServiceState(settings=settings, metrics=metrics)
     app.include_router(build_router(load_examples(settings.examples_dir)))
+    app.include_router(viewer_router)
     _install_exception_handlers(app)
     app.add_middleware(
         ServiceMiddleware,

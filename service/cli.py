@@ -32,6 +32,7 @@ from pydantic import ValidationError
 
 from . import core
 from .errors import InvalidRequest, MalformedBody, error_outcome
+from .render_cli import CannotRender, add_cli, add_svg_option, write_plan_svg
 from .settings import Settings, get_settings
 
 __all__ = ["main", "build_parser", "plan_file", "exit_code", "EXIT_CODES"]
@@ -113,6 +114,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"detour: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    if args.svg is not None:
+        try:
+            write_plan_svg(args.scenario, outcome.document, args.svg)
+        except CannotRender as exc:
+            print(f"detour: {exc}", file=sys.stderr)
+            return 2
     code = exit_code(outcome.document)
     if code != 0:
         print(f"detour: {_summary(outcome.document)}", file=sys.stderr)
@@ -255,7 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "-o", "--output", type=Path, metavar="FILE", help="write the document here, not to stdout"
     )
+    add_svg_option(plan)
     plan.set_defaults(run=_cmd_plan)
+    add_cli(commands)
 
     compare = commands.add_parser("compare", help="plan with both planners and compare them")
     compare.add_argument("scenario", type=Path, metavar="SCENARIO.json")

@@ -36,7 +36,7 @@ CHROMIUM_FLAGS = [
     "--disable-quic",
     "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1, EXCLUDE localhost",
 ]
-APP_FACTORY = "tests.browser.app:create_app"
+APP_FACTORY = "service.app:create_app"
 STARTUP_SECONDS = 30.0
 APT_SECONDS = 900
 

@@ -65,7 +65,16 @@ def test_metrics_count_requests_by_route_and_plans_by_algorithm(client: TestClie
 
 def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
-    assert set(spec["paths"]) == {"/v1/plan", "/v1/plan/batch", "/healthz", "/readyz", "/metrics"}
+    assert set(spec["paths"]) == {
+        "/v1/plan",
+        "/v1/plan/batch",
+        "/v1/plan.svg",
+        "/v1/examples",
+        "/v1/examples/{name}",
+        "/healthz",
+        "/readyz",
+        "/metrics",
+    }
     body = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]
     assert set(body["examples"]) == set(SCENARIO_NAMES)
     assert body["examples"]["paper-static"]["value"] == load_document("paper-static")

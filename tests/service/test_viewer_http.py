@@ -18,7 +18,6 @@ from fastapi.testclient import TestClient
 from schemas.plan import ErrorDocument
 from service.app import create_app
 from service.settings import Settings
-from tests.browser.app import with_viewer
 from tests.scenarios import EXAMPLES, SCENARIO_NAMES, load_document
 
 from .helpers import PLANNING_HEADERS, error_body
@@ -33,7 +32,7 @@ def make_viewer_client() -> Iterator[MakeClient]:
     started: list[TestClient] = []
 
     def make(**overrides: Any) -> TestClient:
-        client = TestClient(with_viewer(create_app(Settings(**overrides))))
+        client = TestClient(create_app(Settings(**overrides)))
         client.__enter__()
         started.append(client)
         return client
