@@ -37,7 +37,9 @@ from .motion import Trajectory
 __all__ = [
     "ALGORITHMS",
     "ENVELOPES",
+    "Prepared",
     "plan",
+    "prepare",
     "Alternative",
     "Budget",
     "BudgetExceeded",
@@ -70,12 +72,68 @@ ENVELOPES = ("exact", "box")
 DEFAULT_ENVELOPE = {"visibility": "exact", "direction": "box"}
 
 
+@dataclasses.dataclass(frozen=True, slots=True, eq=False)
+class Prepared:
+    """The static part of an environment, prepared once for one algorithm and envelope.
+
+    Queries whose static obstacles, robot size and workspace are the same may share it (pass it to
+    :func:`plan` as ``prepared``); what a query adds — start, goal, moving obstacles, speed — stays
+    per query. The map object is the planner's own (a box map or a visibility map).
+    """
+
+    algorithm: str
+    envelope: str
+    static_map: object
+
+
+def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
+    if algorithm not in ALGORITHMS:
+        raise InvalidEnvironment(
+            f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}",
+            field="planner.algorithm",
+        )
+    envelope = envelope or DEFAULT_ENVELOPE[algorithm]
+    if envelope not in ENVELOPES:
+        raise InvalidEnvironment(
+            f"unknown envelope {envelope!r}; expected one of {', '.join(ENVELOPES)}",
+            field="planner.envelope",
+        )
+    if algorithm == "direction" and envelope != "box":
+        raise InvalidEnvironment(
+            "the direction planner works on the paper's box envelopes only", field="planner.envelope"
+        )
+    return algorithm, envelope
+
+
+def prepare(env: Environment, *, algorithm: str = "visibility", envelope: str | None = None) -> Prepared:
+    """Prepare ``env``'s static obstacles for many queries (see :class:`Prepared`).
+
+    Raises
+    ------
+    InvalidEnvironment
+        Unknown algorithm or envelope.
+    """
+    algorithm, envelope = _names(algorithm, envelope)
+    if algorithm == "direction":
+        from .direction import prepare_direction
+
+        return Prepared(algorithm, envelope, prepare_direction(env))
+    from .visibility import prepare as prepare_visibility
+
+    return Prepared(
+        algorithm,
+        envelope,
+        prepare_visibility(env.static_obstacles, env.robot, envelope=envelope, workspace=env.workspace),
+    )
+
+
 def plan(
     env: Environment,
     *,
     algorithm: str = "visibility",
     envelope: str | None = None,
     time_budget: float | None = 1.0,
+    prepared: Prepared | None = None,
 ) -> Plan:
     """Plan a collision-free, timed path from ``env.start`` to ``env.goal``.
 
@@ -91,6 +149,9 @@ def plan(
         box for direction).
     time_budget:
         Seconds of planning allowed (``None``: unlimited), checked cooperatively.
+    prepared:
+        :func:`prepare` of an environment with the same static part, algorithm and envelope; the
+        caller vouches that the static part is the same.
 
     Returns
     -------
@@ -104,26 +165,23 @@ def plan(
     StartBlocked, GoalBlocked, NoPath, BudgetExceeded
     """
     started = time.perf_counter()
-    if algorithm not in ALGORITHMS:
-        raise InvalidEnvironment(
-            f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}",
-            field="planner.algorithm",
-        )
-    envelope = envelope or DEFAULT_ENVELOPE[algorithm]
-    if envelope not in ENVELOPES:
-        raise InvalidEnvironment(
-            f"unknown envelope {envelope!r}; expected one of {', '.join(ENVELOPES)}",
-            field="planner.envelope",
+    algorithm, envelope = _names(algorithm, envelope)
+    if prepared is not None and (prepared.algorithm, prepared.envelope) != (algorithm, envelope):
+        raise ValueError(
+            f"prepared for {prepared.algorithm}/{prepared.envelope}, asked for {algorithm}/{envelope}"
         )
     check_environment(env)
     budget = Budget(time_budget)
+    static_map = prepared.static_map if prepared is not None else None
     if algorithm == "direction":
-        from .direction import plan_direction
+        from .direction import BoxMap, plan_direction
 
-        result = plan_direction(env, envelope=envelope, budget=budget)
+        assert static_map is None or isinstance(static_map, BoxMap)
+        result = plan_direction(env, envelope=envelope, budget=budget, static_map=static_map)
     else:
-        from .visibility import plan_visibility
+        from .visibility import StaticMap, plan_visibility
 
-        result = plan_visibility(env, envelope=envelope, budget=budget)
+        assert static_map is None or isinstance(static_map, StaticMap)
+        result = plan_visibility(env, envelope=envelope, budget=budget, static_map=static_map)
     elapsed = (time.perf_counter() - started) * 1000.0
     return dataclasses.replace(result, compute_ms=elapsed)

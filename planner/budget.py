@@ -37,5 +37,13 @@ class Budget:
             if time.perf_counter() > self.deadline:
                 raise BudgetExceeded(f"planning exceeded its time budget of {self.seconds:g} s")
 
+    def share(self, fraction: float) -> Budget:
+        """A budget ending after ``fraction`` of the time this one has left (for an optional
+        refinement that must leave time for the rest)."""
+        if self.deadline is None:
+            return Budget(None, stride=self._stride)
+        left = max(0.0, self.deadline - time.perf_counter())
+        return Budget(left * fraction, stride=self._stride)
+
     def expired(self) -> bool:
         return self.deadline is not None and time.perf_counter() > self.deadline

@@ -50,6 +50,9 @@ from .timing import (
 
 __all__ = ["plan_timed", "safe_interval_search", "side_step_points"]
 
+SEARCH_SHARE = 0.5
+"""Share of the remaining budget the safe-interval search may use once velocity tuning has a plan."""
+
 EXTRA_NEIGHBOURS = 12
 """Side-step vertices offered to each expansion: the nearest ones (all would make every expansion
 build a chain per side-step vertex)."""
@@ -243,8 +246,10 @@ def plan_timed(
         extra = side_step_points(path, movers, 10 * tol)
         upper = float(candidates[0][0][-1, 2]) if candidates else np.inf
         try:
+            # With a plan in hand, the search is a refinement: it gets a share of the budget.
+            share = budget.share(SEARCH_SHARE) if candidates else budget
             rows, waits, sipp_stats = safe_interval_search(
-                env, static_map, movers, extra, budget, tol, upper=upper - 1e-9
+                env, static_map, movers, extra, share, tol, upper=upper - 1e-9
             )
             candidates.append((rows, waits, "safe_interval_search"))
             out_stats.update(sipp_stats)

@@ -124,14 +124,17 @@ def shortest_path(
     sx, sy = float(s[0]), float(s[1])
     gx, gy = float(t[0]), float(t[1])
     start_node, goal_node = n, n + 1
+    n_bands = m.band_count
+    assert n_bands <= _BANDS
     best = [math.inf] * (n + 2)  # lowest g of a checked edge into each node
     done = [False] * (n + 2)
     parent = [-1] * (n + 2)
     sigma = [0] * (n + 2)
     # Entries: f, g, node, parent, sigma, j. j = -1: a checked edge; j >= 0: an unchecked edge
-    # from the parent's cone (4 * its index there + 2 * band + 1 if clockwise); j = -2: an
-    # unchecked edge from the start or to the goal; j = -3 / -4: the far band of the node's
-    # (counter-)clockwise cone, deferred. Unchecked edges are checked in batches at the top.
+    # from the parent's cone (2 * (_BANDS * its index there + band) + 1 if clockwise); j = -2: an
+    # unchecked edge from the start or to the goal; j <= -3: far band b >= 1 of the node's cone,
+    # deferred (j = -3 - 2 (b - 1) - 1 if clockwise). Unchecked edges are checked in batches at
+    # the top.
     heap: list[tuple[float, float, int, int, int, int]] = []
     direct = math.hypot(gx - sx, gy - sy)
     heap.append((direct, direct, goal_node, start_node, 0, -2))
@@ -158,6 +161,7 @@ def shortest_path(
         tl = m.tol * math.hypot(*d_in)
         cone = m._cone(u, sc, band)
         tag = 2 * band + (0 if sc > 0 else 1)
+        step = 2 * _BANDS
         for k, v in enumerate(cone.idx):
             status = cone.status[k]
             if done[v] or status == BLOCKED:
@@ -174,32 +178,45 @@ def shortest_path(
                 best[v] = gv
                 heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], -1))
             else:
-                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], 4 * k + tag))
+                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], step * k + tag))
 
     while heap:
         if budget is not None:
             budget.check()
         f, g, u, p, su, j = heapq.heappop(heap)
         if j <= -3:
-            # The far band of an expanded vertex's cone, deferred until its lower bound on f
-            # came up: most far bands (pointing away from the goal) never do.
+            # A far band of an expanded vertex's cone, deferred until its lower bound on f came
+            # up: most far bands (pointing away from the goal) never do. The next band waits
+            # behind its own (larger) bound.
             px, py = point(p)
-            relax(u, g, su, 1 if j == -3 else -1, 1, (xy[u][0] - px, xy[u][1] - py))
+            band, cw = (-3 - j) // 2 + 1, (-3 - j) % 2
+            sc = -1 if cw else 1
+            relax(u, g, su, sc, band, (xy[u][0] - px, xy[u][1] - py))
+            if band + 1 < n_bands:
+                far = g + m.far_bound(u, sc, (gx, gy), band + 1)
+                heapq.heappush(heap, (far, g, u, p, su, j - 2))
             continue
         if done[u]:
             continue
         if j != -1:
             batch = [(f, g, u, p, su, j)]
             window = f + _BATCH_WINDOW * f + m.tol
-            while heap and heap[0][5] not in (-1, -3, -4) and len(batch) < _BATCH and heap[0][0] <= window:
+            # Checked edges and deferred bands inside the window are set aside (and put back),
+            # so that they do not cut the batch short.
+            aside = []
+            while heap and len(batch) < _BATCH and heap[0][0] <= window:
                 entry = heapq.heappop(heap)
-                if not done[entry[2]]:
+                if entry[5] == -1 or entry[5] <= -3:
+                    aside.append(entry)
+                elif not done[entry[2]]:
                     batch.append(entry)
+            for entry in aside:
+                heapq.heappush(heap, entry)
             stats["visibility_checks"] += len(batch)
             checked = _check(m, batch, start_node, goal_node, point, s_in, t_in)
             for entry, free in zip(batch, checked, strict=True):
                 if entry[5] >= 0:  # remember it in the cone (for later queries too)
-                    k, band, cw = entry[5] // 4, (entry[5] // 2) % 2, entry[5] % 2
+                    k, band, cw = entry[5] // (2 * _BANDS), (entry[5] // 2) % _BANDS, entry[5] % 2
                     m._cones[(entry[3], -1 if cw else 1, band)].status[k] = FREE if free else BLOCKED
                 if free and entry[1] < best[entry[2]]:
                     best[entry[2]] = entry[1]
@@ -222,8 +239,9 @@ def shortest_path(
                 heapq.heappush(heap, (gg, gg, goal_node, u, 0, -2))
         for sc in (su,) if su != 0 else (1, -1):
             relax(u, g, su, sc, 0, d_in)
-            far = g + m.far_bound(u, sc, (gx, gy))
-            heapq.heappush(heap, (far, g, u, p, su, -3 if sc > 0 else -4))
+            if n_bands > 1:
+                far = g + m.far_bound(u, sc, (gx, gy), 1)
+                heapq.heappush(heap, (far, g, u, p, su, -3 if sc > 0 else -4))
     stats["visibility_checks"] += m._checks[0] - checks_before
     if not done[goal_node]:
         raise NoPath(
@@ -239,6 +257,9 @@ def shortest_path(
 _ESCAPE = 3.0
 """A start (goal) inside an envelope's overshoot connects to vertices within this many safety
 distances in any direction (the segment's clearance is then checked against the true shapes)."""
+
+_BANDS = 64
+"""Cone bands fit in a heap entry's tag (bands double in width, so 64 is never reached)."""
 
 _BATCH = 64
 _BATCH_WINDOW = 0.05
@@ -277,7 +298,13 @@ def _check(
     return free
 
 
-def plan_visibility(env: Environment, *, envelope: str = "exact", budget: Budget | None = None) -> Plan:
+def plan_visibility(
+    env: Environment,
+    *,
+    envelope: str = "exact",
+    budget: Budget | None = None,
+    static_map: StaticMap | None = None,
+) -> Plan:
     """Plan with the visibility planner: the shortest static path, timed if obstacles move.
 
     A static environment's plan drives the shortest path at robot speed without waits
@@ -287,8 +314,13 @@ def plan_visibility(env: Environment, *, envelope: str = "exact", budget: Budget
     Raises
     ------
     NoPath, BudgetExceeded, InvalidEnvironment
+
+    ``static_map`` is ``prepare(...)`` of ``env``'s static obstacles, reused across queries.
     """
-    static_map = prepare(env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget)
+    if static_map is None:
+        static_map = prepare(
+            env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
+        )
     path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
     if env.moving_obstacles:
         from .sipp import plan_timed

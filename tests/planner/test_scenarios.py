@@ -46,3 +46,21 @@ def test_visibility_is_never_worse_than_the_paper(name: str) -> None:
         assert ours.duration <= paper.duration + 1e-6
     else:
         assert ours.length <= paper.length + 1e-6
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("name", ["paper-static", "edge-u-trap", "paper-partial"])
+def test_a_prepared_static_map_gives_the_same_plan_as_planning_afresh(name: str, algorithm: str) -> None:
+    env = load_environment(name)
+    prepared = planner.prepare(env, algorithm=algorithm)
+    fresh = planner.plan(env, algorithm=algorithm, time_budget=None)
+    for _ in range(2):  # the map's internal caches must not change later answers
+        reused = planner.plan(env, algorithm=algorithm, time_budget=None, prepared=prepared)
+        assert reused.length == pytest.approx(fresh.length, abs=1e-9)
+        assert verify(env, reused).ok
+
+
+def test_a_map_prepared_for_another_algorithm_is_refused() -> None:
+    env = load_environment("paper-static")
+    with pytest.raises(ValueError):
+        planner.plan(env, algorithm="visibility", prepared=planner.prepare(env, algorithm="direction"))
