@@ -17,14 +17,14 @@ from .harness import CHROMIUM, CHROMIUM_FLAGS, ensure_chromium, serve
 TOKEN = "viewer-test-token"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """The service with the viewer, no token."""
     with serve(tmp_path_factory.mktemp("viewer") / "serve.log") as base:
         yield base
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def token_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """The service with the viewer, needing the bearer token :data:`TOKEN` on ``/v1``."""
     log = tmp_path_factory.mktemp("viewer-token") / "serve.log"
@@ -32,7 +32,7 @@ def token_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         yield base
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def browser() -> Iterator[Any]:
     reason = ensure_chromium()
     if reason is not None:
