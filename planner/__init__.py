@@ -36,6 +36,7 @@ from .motion import Trajectory
 
 __all__ = [
     "ALGORITHMS",
+    "DEFAULT_ENVELOPE",
     "ENVELOPES",
     "Prepared",
     "plan",
@@ -105,26 +106,38 @@ def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
     return algorithm, envelope
 
 
-def prepare(env: Environment, *, algorithm: str = "visibility", envelope: str | None = None) -> Prepared:
+def prepare(
+    env: Environment,
+    *,
+    algorithm: str = "visibility",
+    envelope: str | None = None,
+    time_budget: float | None = None,
+) -> Prepared:
     """Prepare ``env``'s static obstacles for many queries (see :class:`Prepared`).
 
     Raises
     ------
     InvalidEnvironment
-        Unknown algorithm or envelope.
+        Unknown algorithm or envelope, or an environment that breaks the format's rules.
+    BudgetExceeded
+        Preparing took longer than ``time_budget`` seconds.
     """
     algorithm, envelope = _names(algorithm, envelope)
+    check_environment(env)
     if algorithm == "direction":
         from .direction import prepare_direction
 
         return Prepared(algorithm, envelope, prepare_direction(env))
     from .visibility import prepare as prepare_visibility
 
-    return Prepared(
-        algorithm,
-        envelope,
-        prepare_visibility(env.static_obstacles, env.robot, envelope=envelope, workspace=env.workspace),
+    static_map = prepare_visibility(
+        env.static_obstacles,
+        env.robot,
+        envelope=envelope,
+        workspace=env.workspace,
+        budget=Budget(time_budget),
     )
+    return Prepared(algorithm, envelope, static_map)
 
 
 def plan(

@@ -16,6 +16,7 @@ Documents are plain JSON values; :func:`dump_document` writes them with pydantic
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -37,6 +38,7 @@ from .errors import (
     from_validation_errors,
     request_id_of,
 )
+from .prepared import PreparedMaps
 from .settings import Settings, get_settings
 
 __all__ = [
@@ -113,6 +115,12 @@ def budget_seconds(request: PlanRequest, settings: Settings) -> float:
     return ms / 1000.0
 
 
+@functools.lru_cache(maxsize=4)
+def prepared_maps(capacity: int) -> PreparedMaps:
+    """The process's cache of prepared static maps (one per configured capacity)."""
+    return PreparedMaps(capacity)
+
+
 def handle_plan(
     request: PlanRequest, *, settings: Settings | None = None, observer: PlanObserver | None = None
 ) -> Outcome:
@@ -137,9 +145,18 @@ def handle_plan(
     seconds = 0.0
     try:
         try:
-            result = planner.plan(
-                env, algorithm=options.algorithm, envelope=options.envelope, time_budget=budget
-            )
+            maps = prepared_maps(settings.prepared_maps)
+            with maps.use(
+                request, env, algorithm=options.algorithm, envelope=options.envelope, time_budget=budget
+            ) as prepared:
+                left = max(budget - (time.perf_counter() - started), 1e-3)
+                result = planner.plan(
+                    env,
+                    algorithm=options.algorithm,
+                    envelope=options.envelope,
+                    time_budget=left,
+                    prepared=prepared,
+                )
         finally:
             seconds = time.perf_counter() - started
         document = plan_document(result, request_id=rid)

@@ -134,6 +134,9 @@ class Settings(BaseSettings):
         description="plans run at once per process; the rest queue (their budget not yet running)",
     )
 
+    prepared_maps: int = Field(
+        32, ge=0, le=10_000, description="prepared static maps kept for requests that share them (0: off)"
+    )
     examples_dir: Path | None = Field(
         None, description="scenario files shown as request examples in /docs; default: the bundled ones"
     )

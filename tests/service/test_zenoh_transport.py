@@ -48,7 +48,9 @@ def http() -> Iterator[TestClient]:
 
 
 def _without_timing(document: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in document.items() if k != "compute_ms"}
+    """The document without what depends on the run: compute time, and search statistics (a
+    prepared map shared by earlier requests answers with fewer visibility checks)."""
+    return {k: v for k, v in document.items() if k not in ("compute_ms", "stats")}
 
 
 def _budget_bound(document: dict[str, Any]) -> bool:
