@@ -12,7 +12,6 @@ uvicorn builds it with ``factory=True`` (``service.app:create_app``), in each wo
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -38,6 +37,7 @@ from .errors import (
     from_validation_errors,
     request_id_of,
 )
+from .examples import BUNDLED_EXAMPLES, read_examples
 from .http import Readiness, ServiceState, build_router, document_response
 from .metrics import Metrics
 from .middleware import ServiceMiddleware
@@ -49,35 +49,17 @@ __all__ = ["create_app", "load_examples", "BUNDLED_EXAMPLES"]
 
 logger = logging.getLogger(__name__)
 
-BUNDLED_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-"""The repository's scenario files; absent in an installed wheel, where /docs simply has none."""
-
 _MAX_SUMMARY = 120
 
 
 def load_examples(folder: Path | None = None) -> dict[str, Example]:
-    """OpenAPI example objects of the scenario files in ``folder`` (a scenario posts as it is).
-
-    Robust by design: a missing folder gives none, an unreadable or non-object file is skipped with
-    a warning, so documentation can never stop the service from starting.
-    """
-    folder = folder or BUNDLED_EXAMPLES
-    if not folder.is_dir():
-        return {}
+    """OpenAPI example objects of the scenario files in ``folder`` (a scenario posts as it is)."""
     examples: dict[str, Example] = {}
-    for path in sorted(folder.glob("*.json")):
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            logger.warning("skipping example %s: %s", path.name, exc)
-            continue
-        if not isinstance(document, dict):
-            logger.warning("skipping example %s: not a JSON object", path.name)
-            continue
-        summary = str(document.get("description") or path.stem)
+    for name, document in read_examples(folder).items():
+        summary = str(document.get("description") or name)
         if len(summary) > _MAX_SUMMARY:
             summary = summary[: _MAX_SUMMARY - 1] + "…"
-        examples[path.stem] = Example(summary=summary, value=document)
+        examples[name] = Example(summary=summary, value=document)
     return examples
 
 

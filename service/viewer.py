@@ -17,7 +17,6 @@ for a token when the API needs one. A restrictive Content-Security-Policy keeps 
 """
 
 # No ``from __future__ import annotations``: FastAPI reads the endpoints' annotations at run time.
-import json
 import logging
 from importlib import resources
 from pathlib import Path
@@ -32,17 +31,16 @@ from schemas.plan import ErrorDocument, PlanDocument
 
 from . import core
 from .errors import error_outcome
+from .examples import BUNDLED_EXAMPLES, read_examples
 from .http import document_response, require_token, service_state
 from .render import render_svg
 
-__all__ = ["router", "SVG_MEDIA_TYPE", "ExampleOut", "ExampleList", "list_examples", "examples_folder"]
+__all__ = ["router", "SVG_MEDIA_TYPE", "ExampleOut", "ExampleList", "examples_folder"]
 
 logger = logging.getLogger(__name__)
 
 SVG_MEDIA_TYPE = "image/svg+xml"
 
-DEFAULT_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-"""The repository's scenario files (absent in an installed wheel)."""
 
 STATIC_FILES = {
     "index.html": "text/html; charset=utf-8",
@@ -86,25 +84,7 @@ class ExampleList(BaseModel):
 def examples_folder(request: Request) -> Path:
     """The settings' ``examples_dir``, else the repository's ``examples/``."""
     folder = service_state(request).settings.examples_dir
-    return folder if folder is not None else DEFAULT_EXAMPLES
-
-
-def list_examples(folder: Path) -> dict[str, dict[str, Any]]:
-    """The JSON objects of ``folder/*.json`` by file stem; skips what cannot be read (with a warning)."""
-    if not folder.is_dir():
-        return {}
-    found: dict[str, dict[str, Any]] = {}
-    for path in sorted(folder.glob("*.json")):
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            logger.warning("skipping example %s: %s", path.name, exc)
-            continue
-        if isinstance(document, dict):
-            found[path.stem] = document
-        else:
-            logger.warning("skipping example %s: not a JSON object", path.name)
-    return found
+    return folder if folder is not None else BUNDLED_EXAMPLES
 
 
 def _summary(name: str, document: dict[str, Any]) -> dict[str, Any]:
@@ -189,7 +169,7 @@ def plan_svg(body: PlanRequest, request: Request) -> Response:
     summary="The bundled scenario files",
 )
 def examples(request: Request) -> Response:
-    found = list_examples(examples_folder(request))
+    found = read_examples(examples_folder(request))
     return document_response(200, {"status": "ok", "examples": [_summary(n, d) for n, d in found.items()]})
 
 
@@ -201,7 +181,7 @@ def examples(request: Request) -> Response:
     summary="One bundled scenario file, as it is (it posts to /v1/plan unchanged)",
 )
 def example(name: str, request: Request) -> Response:
-    document = list_examples(examples_folder(request)).get(name)
+    document = read_examples(examples_folder(request)).get(name)
     if document is None:  # the message does not echo the name: clients choose it
         return document_response(404, error_document("not_found", "no such example; see GET /v1/examples"))
     return document_response(200, document)

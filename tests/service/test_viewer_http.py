@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,6 @@ import pytest
 from fastapi.testclient import TestClient
 
 from schemas.plan import ErrorDocument
-from service.app import create_app
-from service.settings import Settings
 from tests.scenarios import EXAMPLES, SCENARIO_NAMES, load_document
 
 from .helpers import PLANNING_HEADERS, error_body
@@ -27,24 +25,8 @@ DIRECTION = {"algorithm": "direction"}
 
 
 @pytest.fixture
-def make_viewer_client() -> Iterator[MakeClient]:
-    """``make(**settings)``: a started TestClient of a new app with the viewer's routes."""
-    started: list[TestClient] = []
-
-    def make(**overrides: Any) -> TestClient:
-        client = TestClient(create_app(Settings(**overrides)))
-        client.__enter__()
-        started.append(client)
-        return client
-
-    yield make
-    for client in started:
-        client.__exit__(None, None, None)
-
-
-@pytest.fixture
-def viewer_client(make_viewer_client: MakeClient) -> TestClient:
-    return make_viewer_client()
+def viewer_client(make_client: MakeClient) -> TestClient:
+    return make_client()
 
 
 def obstacle_ids(svg: str) -> list[str]:
@@ -84,9 +66,9 @@ def test_plan_svg_is_a_picture_of_the_plan(viewer_client: TestClient) -> None:
     ],
 )
 def test_plan_svg_errors_are_those_of_plan(
-    make_viewer_client: MakeClient, body: dict[str, Any], settings: dict[str, Any]
+    make_client: MakeClient, body: dict[str, Any], settings: dict[str, Any]
 ) -> None:
-    client = make_viewer_client(**settings)
+    client = make_client(**settings)
     expected = client.post("/v1/plan", json=body)
     response = client.post("/v1/plan.svg", json=body)
     assert expected.status_code != 200
@@ -119,9 +101,9 @@ def test_plan_svg_answers_no_path_with_a_picture_of_why(viewer_client: TestClien
 
 
 def test_a_token_guards_the_pictures_and_the_examples_but_not_the_page(
-    make_viewer_client: MakeClient,
+    make_client: MakeClient,
 ) -> None:
-    client = make_viewer_client(api_token="s3cret")
+    client = make_client(api_token="s3cret")
     body = {**load_document("paper-static"), "planner": DIRECTION}
     expected = client.post("/v1/plan", json=body)
     assert expected.status_code == 401
@@ -177,8 +159,8 @@ def test_no_path_leads_out_of_the_examples(viewer_client: TestClient) -> None:
         assert response.json()["error"]["code"] == "not_found"
 
 
-def test_examples_survive_a_missing_or_messy_folder(make_viewer_client: MakeClient, tmp_path: Path) -> None:
-    missing = make_viewer_client(examples_dir=tmp_path / "absent")
+def test_examples_survive_a_missing_or_messy_folder(make_client: MakeClient, tmp_path: Path) -> None:
+    missing = make_client(examples_dir=tmp_path / "absent")
     assert missing.get("/v1/examples").json() == {"status": "ok", "examples": []}
     assert missing.get("/v1/examples/paper-static").status_code == 404
 
@@ -186,7 +168,7 @@ def test_examples_survive_a_missing_or_messy_folder(make_viewer_client: MakeClie
     (tmp_path / "broken.json").write_text("{nope")
     (tmp_path / "list.json").write_text("[1, 2]")
     (tmp_path / "notes.txt").write_text("not a scenario")
-    messy = make_viewer_client(examples_dir=tmp_path)
+    messy = make_client(examples_dir=tmp_path)
     assert [e["name"] for e in messy.get("/v1/examples").json()["examples"]] == ["good"]
     assert messy.get("/v1/examples/broken").status_code == 404
     assert messy.get("/v1/examples/good").json() == load_document("edge-empty")
