@@ -139,6 +139,7 @@ def safe_interval_search(
     graph = _Graph(static_map, start, goal, extra, env.workspace)
     safe_cache: dict[int, list[tuple[float, float, str | None]]] = {}
     chains: dict[tuple[int, int], Chain] = {}
+    vertex_safe: dict[tuple[float, float, float], tuple[tuple[float, float, str | None], ...]] = {}
 
     def safe(i: int) -> list[tuple[float, float, str | None]]:
         got = safe_cache.get(i)
@@ -178,7 +179,9 @@ def safe_interval_search(
             budget.check()
             chain = chains.get((i, j))
             if chain is None:
-                chain = build_chain(graph.points[[i, j]], movers, speed, tol, budget=budget)
+                chain = build_chain(
+                    graph.points[[i, j]], movers, speed, tol, budget=budget, vertex_safe=vertex_safe
+                )
                 chains[(i, j)] = chain
             labels = search_chain(chain, speed, t_start=arrival, start_latest=latest, budget=budget)
             last = len(chain.points) - 1

@@ -36,7 +36,9 @@ __all__ = ["StaticMap", "prepare"]
 _CHAIN = 64
 """Cones are computed for up to this many vertices of a convex chain at once."""
 _BAND = 6
-"""Width of the near band of a cone, in tiles of the tangent index."""
+"""Width of the near band of a cone, in tiles of the tangent index. The far part is cut into bands
+of doubling width (6-12, 12-24, ... tiles), each computed only when the search reaches a lower
+bound on the ``f`` of anything in it (see :meth:`StaticMap.band_radii`)."""
 _NEAR = 24.0
 """Cone successors closer than this many edge-grid cells are tested when the cone is computed
 (in one batch per chain); farther ones only when the search reaches them (most never are)."""
@@ -119,7 +121,7 @@ class StaticMap:
         reached with (the direction a taut path then wraps it)."""
         idx: list[int] = []
         sig: list[int] = []
-        for band in (0, 1):
+        for band in range(self.band_count):
             cone = self._cone(u, sigma, band)
             self._test(u, cone, [j for j, st in enumerate(cone.status) if st == UNKNOWN])
             free = [j for j, st in enumerate(cone.status) if st == FREE]
@@ -221,12 +223,25 @@ class StaticMap:
     @property
     def near_radius(self) -> float:
         """Cones are split at this distance into a near band, computed when a vertex is expanded,
-        and a far band, computed only when the search could use it (see ``_cone``)."""
+        and far bands, computed only when the search could use them (see ``_cone``)."""
         return _BAND * self._tiles.size
 
+    @property
+    def band_count(self) -> int:
+        """Number of cone bands that can hold a vertex (the last one reaches past the map)."""
+        lo, hi = self._tiles.lo, self._tiles.hi
+        reach = math.hypot(float(hi[0] - lo[0]), float(hi[1] - lo[1])) / self._tiles.size + 2.0
+        return 1 + max(0, math.ceil(math.log2(max(reach / _BAND, 1.0))))
+
+    @staticmethod
+    def band_steps(band: int) -> tuple[int, int]:
+        """Band ``band`` of a cone, in tiles from its vertex: ``[0, 6)``, ``[6, 12)``, ``[12, 24)``..."""
+        return (0, _BAND) if band == 0 else (_BAND << (band - 1), _BAND << band)
+
     def _cone(self, u: int, sigma: int, band: int = 0) -> Cone:
-        """Bitangent successors of ``u`` wrapped with ``sigma``, nearer than :attr:`near_radius`
-        (``band`` 0) or not (1); computed for the convex chain ahead of ``u`` at once (a path
+        """Bitangent successors of ``u`` wrapped with ``sigma`` in one band of distances
+        (:meth:`band_steps`; ``band`` 0: nearer than :attr:`near_radius`); computed for the
+        convex chain ahead of ``u`` at once (a path
         wrapping ``u`` will likely wrap the next ones too). Cached."""
         hit = self._cones.get((u, sigma, band))
         if hit is not None:
@@ -239,7 +254,9 @@ class StaticMap:
                 break
             chain.append(w)
         us = np.asarray(chain)
-        steps = (0, _BAND) if band == 0 else (_BAND, 1 << 40)
+        steps = self.band_steps(band)
+        if band == self.band_count - 1:
+            steps = (steps[0], 1 << 40)
         owner, cand = self._tiles.candidates(
             self.vertices, self._ein, self._eout, self._key, self._phi, us, sigma, steps
         )
@@ -247,7 +264,8 @@ class StaticMap:
         d = self.vertices[cand] - self.vertices[uu]
         dl = np.hypot(d[:, 0], d[:, 1])
         tl = self.tol * dl
-        inband = (dl < self.near_radius) if band == 0 else (dl >= self.near_radius)
+        r_lo, r_hi = steps[0] * self._tiles.size, steps[1] * self._tiles.size
+        inband = (dl >= r_lo) & (dl < r_hi) if band else (dl < r_hi)
         dep = (sigma * cross(self._ein[uu], d) >= -tl) & (sigma * cross(d, self._eout[uu]) >= -tl) & (dl > 0)
         dep &= inband
         ok, sig = self._tangent(cand, d)
@@ -270,11 +288,12 @@ class StaticMap:
             self._cones[(w, sigma, band)] = Cone(cand_l[a:b], sig_l[a:b], dl_l[a:b], st_l[a:b])
         return self._cones[(u, sigma, band)]
 
-    def far_bound(self, u: int, sigma: int, goal: tuple[float, float]) -> float:
-        """A lower bound on ``|u v| + |v goal|`` over the far band of ``u``'s cone: the band
-        starts at :attr:`near_radius` ``R`` and ``t + |u + t w - goal|`` grows with ``t``, so the
-        bound is ``R`` plus the distance from the goal to the cone's arc of radius ``R``."""
-        r = self.near_radius
+    def far_bound(self, u: int, sigma: int, goal: tuple[float, float], band: int = 1) -> float:
+        """A lower bound on ``|u v| + |v goal|`` over band ``band >= 1`` of ``u``'s cone: the band
+        starts at a radius ``R`` (:meth:`band_steps`) and ``t + |u + t w - goal|`` grows with
+        ``t``, so the bound is ``R`` plus the distance from the goal to the cone's arc of radius
+        ``R``."""
+        r = self.band_steps(band)[0] * self._tiles.size
         ux, uy = self._xy[u]
         ex, ey = self._ein[u]
         a0 = math.atan2(sigma * ey, sigma * ex)

@@ -35,6 +35,12 @@ class Cone:
     status: list[int]
 
 
+_THIN = 0.2
+"""Cones at most this wide (radians) form the main layer of :class:`TileIndex`; the few wider
+ones (box corners, corners where envelopes meet) get a layer of their own, so that one wide cone
+does not widen every lookup's key range."""
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class TileIndex:
     """Candidate vertices by position and tangent direction.
@@ -43,16 +49,15 @@ class TileIndex:
     the thin wedge that ``u``'s cone sweeps, and ``v``'s cone (modulo pi) overlaps ``u``'s. The
     vertices are sorted by ``tile * 4 + key`` (``key`` in ``[0, pi)``: where the cone starts); a
     query walks the tiles the wedge crosses and takes, in each, the contiguous run of keys within
-    reach.
+    reach. Vertices are split into layers by cone width (``layers``: sorted keys, vertex order and
+    the widest cone of each), so the run's length follows the cones of the layer searched.
     """
 
     origin: Array
     size: float
     nx: int
     ny: int
-    sorted_comp: Array
-    order: Array
-    width: float  # the widest cone
+    layers: tuple[tuple[Array, Array, float], ...]
     lo: Array
     hi: Array
 
@@ -60,7 +65,7 @@ class TileIndex:
     def build(verts: Array, key: Array, phi: Array) -> TileIndex:
         if len(verts) == 0:
             z = np.zeros(2)
-            return TileIndex(z, 1.0, 1, 1, np.empty(0), np.empty(0, np.int64), 0.0, z, z)
+            return TileIndex(z, 1.0, 1, 1, (), z, z)
         lo, hi = verts.min(axis=0), verts.max(axis=0)
         span = np.maximum(hi - lo, 1e-9)
         size = max(float(np.sqrt(span[0] * span[1] * 32.0 / len(verts))), float(span.max()) / 256, 1e-9)
@@ -68,11 +73,16 @@ class TileIndex:
         tx = np.clip(((verts[:, 0] - lo[0]) // size).astype(np.int64), 0, nx - 1)
         ty = np.clip(((verts[:, 1] - lo[1]) // size).astype(np.int64), 0, ny - 1)
         comp = (tx * ny + ty) * 4.0 + key
-        order = np.argsort(comp, kind="stable")
-        sorted_comp = comp[order]
-        for a in (order, sorted_comp):
-            a.setflags(write=False)
-        return TileIndex(lo, size, nx, ny, sorted_comp, order, float(phi.max()), lo, hi)
+        layers = []
+        for members in (np.flatnonzero(phi <= _THIN), np.flatnonzero(phi > _THIN)):
+            if len(members) == 0:
+                continue
+            order = members[np.argsort(comp[members], kind="stable")]
+            sorted_comp = comp[order]
+            for a in (order, sorted_comp):
+                a.setflags(write=False)
+            layers.append((sorted_comp, order, float(phi[members].max())))
+        return TileIndex(lo, size, nx, ny, tuple(layers), lo, hi)
 
     def candidates(
         self,
@@ -88,7 +98,7 @@ class TileIndex:
         """(owner, vertex) pairs: for each ``us[k]``, the vertices in the wedge its cone (wrapped
         with ``sigma``) sweeps between ``band[0]`` and ``band[1]`` tile sizes from it, whose cones
         may overlap its cone. A superset; grouped by owner."""
-        if len(self.order) == 0:
+        if not self.layers:
             return np.empty(0, np.int64), np.empty(0, np.int64)
         size = self.size
         p = vertices[us]
@@ -104,7 +114,18 @@ class TileIndex:
         step = step + band[0]
         t0 = (step * size)[:, None]
         t1 = t0 + size
-        corners = np.stack((p[k] + t0 * r1[k], p[k] + t1 * r1[k], p[k] + t0 * r2[k], p[k] + t1 * r2[k]))
+        # The bounding box of the piece of the cone between t0 and t1: its four corners and,
+        # where the cone contains an axis direction, the arc's extreme point along that axis
+        # (a wide cone's arc bulges past its corners).
+        pieces = [p[k] + t0 * r1[k], p[k] + t1 * r1[k], p[k] + t0 * r2[k], p[k] + t1 * r2[k]]
+        a1 = np.arctan2(r1[:, 1], r1[:, 0])
+        for axis in range(4):
+            theta = axis * 0.5 * math.pi
+            within = (np.mod(theta - a1, 2 * math.pi) <= phi[us])[k]
+            if within.any():
+                tip = p[k] + t1 * np.array([math.cos(theta), math.sin(theta)])
+                pieces.append(np.where(within[:, None], tip, pieces[1]))
+        corners = np.stack(pieces)
         cmin = np.floor((corners.min(axis=0) - self.origin) / size).astype(np.int64)
         cmax = np.floor((corners.max(axis=0) - self.origin) / size).astype(np.int64)
         x0 = np.clip(cmin[:, 0], 0, self.nx - 1)
@@ -119,18 +140,21 @@ class TileIndex:
         pair = np.unique(k[q] * (self.nx * self.ny) + tiles)
         owner = pair // (self.nx * self.ny)
         tile = pair % (self.nx * self.ny)
-        # Key ranges: cones overlap modulo pi when key_v in [key_u - width, key_u + phi_u].
-        lo_k = np.mod(key[us] - self.width - 1e-9, math.pi)[owner]
-        hi_k = lo_k + (self.width + phi[us] + 2e-9)[owner]
         base = tile * 4.0
-        i0 = np.searchsorted(self.sorted_comp, base + lo_k, side="left")
-        i1 = np.searchsorted(self.sorted_comp, base + np.minimum(hi_k, math.pi), side="right")
-        wrap = hi_k > math.pi
-        j0 = np.searchsorted(self.sorted_comp, base, side="left")
-        j1 = np.where(wrap, np.searchsorted(self.sorted_comp, base + hi_k - math.pi, side="right"), j0)
-        a_of, a_rank = spread(np.maximum(i1 - i0, 0))
-        b_of, b_rank = spread(np.maximum(j1 - j0, 0))
-        own = np.concatenate((owner[a_of], owner[b_of]))
-        pos = np.concatenate((i0[a_of] + a_rank, j0[b_of] + b_rank))
+        owns, found = [], []
+        for sorted_comp, order, width in self.layers:
+            # Key ranges: cones overlap modulo pi when key_v in [key_u - width, key_u + phi_u].
+            lo_k = np.mod(key[us] - width - 1e-9, math.pi)[owner]
+            hi_k = lo_k + (width + phi[us] + 2e-9)[owner]
+            i0 = np.searchsorted(sorted_comp, base + lo_k, side="left")
+            i1 = np.searchsorted(sorted_comp, base + np.minimum(hi_k, math.pi), side="right")
+            wrap = hi_k > math.pi
+            j0 = np.searchsorted(sorted_comp, base, side="left")
+            j1 = np.where(wrap, np.searchsorted(sorted_comp, base + hi_k - math.pi, side="right"), j0)
+            a_of, a_rank = spread(np.maximum(i1 - i0, 0))
+            b_of, b_rank = spread(np.maximum(j1 - j0, 0))
+            owns += [owner[a_of], owner[b_of]]
+            found.append(order[np.concatenate((i0[a_of] + a_rank, j0[b_of] + b_rank))])
+        own = np.concatenate(owns)
         srt = np.argsort(own, kind="stable")
-        return own[srt], self.order[pos[srt]]
+        return own[srt], np.concatenate(found)[srt]

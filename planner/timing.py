@@ -133,8 +133,13 @@ def build_chain(
     *,
     t_from: float = 0.0,
     budget: Budget | None = None,
+    vertex_safe: dict[tuple[float, float, float], tuple[tuple[float, float, str | None], ...]] | None = None,
 ) -> Chain:
-    """The :class:`Chain` of ``polyline`` ``(n, 2)`` among ``movers``."""
+    """The :class:`Chain` of ``polyline`` ``(n, 2)`` among ``movers``.
+
+    ``vertex_safe``: a cache of the safe intervals at the polyline's vertices (keyed by point
+    and ``t_from``), shared by the chains of a search whose edges meet at the same vertices.
+    """
     pts: list[Array] = []
     ss: list[float] = []
     is_vertex: list[bool] = []
@@ -166,7 +171,16 @@ def build_chain(
     pts.append(np.asarray(polyline[-1], dtype=np.float64))
     ss.append(s_base)
     is_vertex.append(True)
-    safe = tuple(tuple(safe_intervals(standing_intervals(p, movers, t_from), t_from)) for p in pts)
+    safe_list = []
+    for p, at_vertex in zip(pts, is_vertex, strict=True):
+        key = (float(p[0]), float(p[1]), t_from)
+        got = vertex_safe.get(key) if vertex_safe is not None and at_vertex else None
+        if got is None:
+            got = tuple(safe_intervals(standing_intervals(p, movers, t_from), t_from))
+            if vertex_safe is not None and at_vertex:
+                vertex_safe[key] = got
+        safe_list.append(got)
+    safe = tuple(safe_list)
     return Chain(
         np.array(pts).reshape(-1, 2),
         np.array(ss),
