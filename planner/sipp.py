@@ -50,6 +50,10 @@ from .timing import (
 
 __all__ = ["plan_timed", "safe_interval_search", "side_step_points"]
 
+MAX_EXPANSIONS = 2000
+"""Expansions after which the search gives up with NoPath: a bound on work that does not depend on
+the machine's speed, so an exhausted search is an answer, not a timeout."""
+
 SEARCH_SHARE = 0.5
 """Share of the remaining budget the safe-interval search may use once velocity tuning has a plan."""
 
@@ -174,6 +178,8 @@ def safe_interval_search(
                 {"expansions": expansions, "graph_vertices": len(graph.points)},
             )
         expansions += 1
+        if expansions > MAX_EXPANSIONS:
+            raise NoPath(f"no timed path found within {MAX_EXPANSIONS} safe-interval expansions")
         latest = safe(i)[k][1]
         for j in graph.neighbours(i):
             budget.check()
