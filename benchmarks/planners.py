@@ -32,9 +32,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 
 import planner
-from planner import Budget, Circle, Environment, Obstacle, Robot, Trajectory, Workspace, polygon, rectangle
+from planner import (
+    Budget,
+    Circle,
+    Environment,
+    Obstacle,
+    Polygon,
+    Robot,
+    Trajectory,
+    Workspace,
+    polygon,
+    rectangle,
+)
 from planner.geometry import polyline_length
 from planner.model import Shape
 from planner.visibility import StaticMap, prepare, shortest_path
@@ -57,6 +69,8 @@ def generate(count: int, seed: int, *, moving: int = 0) -> Environment:
     obstacles: list[Obstacle] = []
     while len(obstacles) < count:
         shape = _random_shape(rng, side)
+        if isinstance(shape, Polygon) and not shapely.Polygon(shape.vertices).is_valid:
+            continue  # an angular sort with a gap wider than pi can cross itself
         if min(float(shape.distance(start)), float(shape.distance(goal))) < keep_clear:
             continue
         obstacles.append(Obstacle(f"s{len(obstacles)}", shape))
