@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
+from hypothesis import assume
 from hypothesis import strategies as st
 
 from planner import Circle, Environment, Obstacle, Robot, Trajectory, Workspace, polygon, rectangle
@@ -33,6 +35,7 @@ def shapes(draw: st.DrawFn) -> Shape:
     angles = np.cumsum(gaps) / total * 2 * math.pi
     radii = draw(st.lists(st.floats(0.3, 2.0), min_size=n, max_size=n))
     pts = [[cx + r * math.cos(a), cy + r * math.sin(a)] for r, a in zip(radii, angles, strict=True)]
+    assume(shapely.Polygon(pts).is_valid)  # a gap wider than pi between angles can cross itself
     return polygon(pts)
 
 
