@@ -7,6 +7,7 @@ from fastapi.testclient import TestClient
 
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
+from .conftest import MakeClient
 from .helpers import assert_error, assert_valid_plan
 
 STATUS = {"invalid": 422, "start_blocked": 422, "goal_blocked": 422}
@@ -31,7 +32,10 @@ def _check(client: TestClient, name: str, body: dict[str, object]) -> None:
 
 
 @pytest.mark.parametrize("name", SCENARIO_NAMES)
-def test_scenario_posted_as_is(client: TestClient, name: str) -> None:
+def test_scenario_posted_as_is(make_client: MakeClient, name: str) -> None:
+    # The 1,000-obstacle scene takes about a second on a 2-core machine: the server (not the
+    # request) is given a default budget that leaves room for a slow CI machine.
+    client = make_client(default_time_budget_ms=10_000) if name.startswith("scale-") else make_client()
     _check(client, name, load_document(name))
 
 
