@@ -45,6 +45,7 @@ from .timing import (
     safe_intervals,
     search_chain,
     standing_intervals,
+    trace_chain,
     tune_velocity,
 )
 
@@ -209,14 +210,12 @@ def safe_interval_search(
 def _reconstruct(
     parent: dict[Any, Any], end: tuple[int, int], start: Array
 ) -> tuple[Array, tuple[Wait, ...]]:
-    from .timing import _trace
-
     pieces = []
     waits: list[Wait] = []
     state = end
     while parent[state] is not None:
         prev, chain, labels, lab = parent[state]
-        rows, w = _trace(labels, lab, chain)
+        rows, w = trace_chain(labels, lab, chain)
         pieces.append(rows)
         waits[:0] = list(w)
         state = prev

@@ -45,6 +45,7 @@ __all__ = [
     "tune_velocity",
     "timed_waypoints",
     "timeline_conflict",
+    "trace_chain",
 ]
 
 INF = math.inf
@@ -281,9 +282,10 @@ def search_chain(
     return labels
 
 
-def _trace(
+def trace_chain(
     labels: dict[tuple[int, int], ChainLabel], end: ChainLabel, chain: Chain
 ) -> tuple[Array, tuple[Wait, ...]]:
+    """Waypoints ``(m, 3)`` and waits of the chain timing that ends in label ``end``."""
     rows: list[tuple[float, float, float]] = []
     waits: list[Wait] = []
     lab: ChainLabel | None = end
@@ -354,7 +356,7 @@ def tune_velocity(
     if not ends:
         raise _blocked(chain, labels)
     best = min(ends, key=lambda lab: lab.arrival)
-    return _trace(labels, best, chain)
+    return trace_chain(labels, best, chain)
 
 
 def _blocked(chain: Chain, labels: dict[tuple[int, int], ChainLabel]) -> NoPath:
