@@ -16,9 +16,6 @@ import argparse
 import asyncio
 import json
 import os
-import signal
-import socket
-import subprocess
 import sys
 import time
 from collections.abc import Iterator, Sequence
@@ -28,6 +25,8 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import aiohttp
+
+from service.process import detour_serve, wait_until_ready
 
 __all__ = ["Level", "drive", "main"]
 
@@ -96,62 +95,23 @@ async def drive(base: str, body: bytes, clients: int, seconds: float) -> Level:
     return Level(clients, elapsed, tuple(sorted(latencies)), len(errors))
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _detour() -> list[str]:
-    script = Path(sys.executable).with_name("detour")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "service"]
-
-
-def _wait_ready(base: str, process: subprocess.Popen[bytes] | None, timeout: float = 60.0) -> None:
-    async def probe() -> int:
-        async with aiohttp.ClientSession(timeout=aiohttp.ClientTimeout(total=2)) as session:
-            async with session.get(f"{base}/readyz") as response:
-                return response.status
-
-    deadline = time.monotonic() + timeout
-    status = 0
-    while time.monotonic() < deadline:
-        if process is not None and process.poll() is not None:
-            raise SystemExit(f"the server exited with status {process.returncode}")
-        try:
-            status = asyncio.run(probe())
-        except (TimeoutError, aiohttp.ClientError, OSError):
-            status = 0
-        if status == 200:
-            return
-        time.sleep(0.2)
-    raise SystemExit(f"the server at {base} did not become ready (last /readyz status: {status})")
+def _wait_ready(base: str, timeout: float) -> None:
+    port = urlsplit(base).port
+    if port is None:
+        raise SystemExit(f"{base}: give the port explicitly")
+    try:
+        wait_until_ready(port, None, timeout)
+    except RuntimeError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 @contextmanager
 def _server(workers: int, log_level: str) -> Iterator[str]:
     """``detour serve`` on a free loopback port, stopped by its PID however the benchmark ends."""
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("DETOUR_")}
-    process = subprocess.Popen(
-        # HTTP only (Zenoh would listen on its fixed default port; benchmarks/zenoh_rtt.py covers it)
-        [*_detour(), "serve", "--port", str(port), "--workers", str(workers), "--log-level", log_level]
-        + ["--no-zenoh"],
-        env=env,
-        start_new_session=True,
-    )
-    base = f"http://127.0.0.1:{port}"
-    try:
-        _wait_ready(base, process)
-        yield base
-    finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=5)
+    # HTTP only (Zenoh would listen on its fixed default port; benchmarks/zenoh_rtt.py covers it)
+    args = ["--workers", str(workers), "--log-level", log_level, "--no-zenoh"]
+    with detour_serve(args) as (_, port):
+        yield f"http://127.0.0.1:{port}"
 
 
 def format_levels(levels: Sequence[Level]) -> str:
@@ -199,7 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if urlsplit(args.url).hostname not in LOOPBACK:
             parser.error("--url must be a loopback address")
         base = args.url.rstrip("/")
-        _wait_ready(base, None, timeout=5.0)
+        _wait_ready(base, timeout=5.0)
         levels = _run(base, body, args)
         where = base
     else:

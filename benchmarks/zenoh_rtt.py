@@ -20,8 +20,6 @@ import argparse
 import http.client
 import json
 import os
-import signal
-import subprocess
 import sys
 import threading
 import time
@@ -31,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from service.client import DetourClient
+from service.process import detour_serve, free_port
 
 __all__ = ["Level", "main", "measure"]
 
@@ -150,54 +149,13 @@ def http_asker(port: int, body: bytes) -> Callable[[], Ask]:
     return make
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _wait_ready(port: int, process: subprocess.Popen[bytes], timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise SystemExit(f"the server exited with status {process.returncode}")
-        try:
-            connection = http.client.HTTPConnection("127.0.0.1", port, timeout=2)
-            connection.request("GET", "/readyz")
-            if connection.getresponse().status == 200:
-                return
-        except OSError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("the server did not become ready")
-
-
 @contextmanager
 def _server(workers: int, log_level: str) -> Iterator[tuple[int, str]]:
     """``detour serve`` on free loopback ports: (HTTP port, Zenoh endpoint); stopped by its PID."""
-    port, zenoh_endpoint = _free_port(), f"tcp/127.0.0.1:{_free_port()}"
-    script = Path(sys.executable).with_name("detour")
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "service"]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("DETOUR_")}
-    process = subprocess.Popen(
-        [*command, "serve", "--port", str(port), "--workers", str(workers), "--log-level", log_level]
-        + ["--zenoh-listen", zenoh_endpoint],
-        env=env,
-        start_new_session=True,
-    )
-    try:
-        _wait_ready(port, process)
+    zenoh_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    args = ["--workers", str(workers), "--log-level", log_level, "--zenoh-listen", zenoh_endpoint]
+    with detour_serve(args) as (_, port):
         yield port, zenoh_endpoint
-    finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=5)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
-import httpx
+from service.process import free_port, stop, wait_until_ready
 
 __all__ = ["CHROMIUM", "CHROMIUM_FLAGS", "ROOT", "ensure_chromium", "serve", "free_port"]
 
@@ -71,37 +68,6 @@ def ensure_chromium() -> str | None:
     return f"{CHROMIUM} is missing and 'apt-get install chromium' failed: {' / '.join(tail)}"
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is not None:
-        return
-    process.send_signal(signal.SIGTERM)
-    try:
-        process.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)  # its own session: only the server
-        process.wait(timeout=5)
-
-
-def _wait_until_up(base: str, process: subprocess.Popen[bytes], log: Path) -> None:
-    deadline = time.monotonic() + STARTUP_SECONDS
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise RuntimeError(f"the server exited with {process.returncode}: {log.read_text()[-2000:]}")
-        try:
-            if httpx.get(f"{base}/healthz", timeout=1.0).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    raise RuntimeError(f"the server did not come up: {log.read_text()[-2000:]}")
-
-
 @contextmanager
 def serve(log: Path, environment: Mapping[str, str] | None = None) -> Iterator[str]:
     """The service with the viewer, on a free loopback port; yields its base URL, then stops it."""
@@ -126,8 +92,10 @@ def serve(log: Path, environment: Mapping[str, str] | None = None) -> Iterator[s
             command, cwd=ROOT, stdout=sink, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )
         try:
-            base = f"http://127.0.0.1:{port}"
-            _wait_until_up(base, process, log)
-            yield base
+            try:
+                wait_until_ready(port, process, STARTUP_SECONDS)
+            except RuntimeError as exc:
+                raise RuntimeError(f"{exc}: {log.read_text()[-2000:]}") from None
+            yield f"http://127.0.0.1:{port}"
         finally:
-            _stop(process)
+            stop(process)

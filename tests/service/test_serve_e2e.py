@@ -5,91 +5,25 @@ Two workers, as production runs it; the server is always stopped (by its PID) wh
 
 from __future__ import annotations
 
-import os
-import shutil
-import signal
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import httpx
 import pytest
 
+from service.process import detour_serve
 from tests.scenarios import load_document, load_environment
 
 from .helpers import assert_error, assert_valid_plan
 
-STARTUP_SECONDS = 30.0
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def detour_command() -> list[str]:
-    """The installed console script next to this Python, else ``python -m service``."""
-    script = Path(sys.executable).with_name("detour")
-    if script.exists():
-        return [str(script)]
-    found = shutil.which("detour")
-    return [found] if found else [sys.executable, "-m", "service"]
-
-
-def stop(process: subprocess.Popen[bytes]) -> None:
-    """SIGTERM (uvicorn stops its workers), then SIGKILL for the whole group if it lingers."""
-    if process.poll() is not None:
-        return
-    process.send_signal(signal.SIGTERM)
-    try:
-        process.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)  # its own session: only the server and its workers
-        process.wait(timeout=5)
-
-
-def wait_until_up(base: str, process: subprocess.Popen[bytes]) -> None:
-    deadline = time.monotonic() + STARTUP_SECONDS
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise RuntimeError(f"detour serve exited with {process.returncode}")
-        try:
-            if httpx.get(f"{base}/healthz", timeout=1.0).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    raise RuntimeError("detour serve did not come up")
-
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    port = free_port()
-    env = {
-        k: v for k, v in os.environ.items() if not k.startswith("DETOUR_") and k != "PROMETHEUS_MULTIPROC_DIR"
-    }
     log = tmp_path_factory.mktemp("serve") / "serve.log"
-    with log.open("wb") as sink:
-        process = subprocess.Popen(
-            # HTTP only: Zenoh would listen on its fixed default port (test_zenoh_replicas.py runs
-            # replicas on free ports)
-            [*detour_command(), "serve", "--port", str(port), "--workers", "2", "--log-level", "warning"]
-            + ["--no-zenoh"],
-            stdout=sink,
-            stderr=subprocess.STDOUT,
-            env=env,
-            start_new_session=True,
-        )
-        try:
-            base = f"http://127.0.0.1:{port}"
-            wait_until_up(base, process)
-            yield base
-        finally:
-            stop(process)
+    # HTTP only: Zenoh would listen on its fixed default port (test_zenoh_replicas.py runs replicas
+    # on free ports)
+    args = ["--workers", "2", "--log-level", "warning", "--no-zenoh"]
+    with log.open("wb") as sink, detour_serve(args, output=sink) as (process, port):
+        yield f"http://127.0.0.1:{port}"
     assert process.returncode is not None
 
 
