@@ -27,12 +27,14 @@ import pytest
 
 from service import core
 from service.client import Answer, DetourClient
+from service.process import detour_command, free_port, stop
 from service.settings import Settings
 from tests.scenarios import load_document, load_environment
 
 from .helpers import assert_valid_plan
-from .test_serve_e2e import STARTUP_SECONDS, detour_command, free_port, stop
 from .zenoh_support import endpoint
+
+STARTUP_SECONDS = 30.0
 
 QUERIES = 200
 IN_FLIGHT = 4

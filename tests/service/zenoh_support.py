@@ -14,11 +14,10 @@ from typing import Any
 
 import zenoh
 
+from service.process import free_port
 from service.settings import Settings, ZenohSettings
 from service.zenoh_adapter import ZenohAdapter
 from service.zenoh_config import client_config
-
-from .test_serve_e2e import free_port
 
 __all__ = ["Reply", "endpoint", "get_one", "peer", "replica", "zenoh_settings"]
 
