@@ -151,9 +151,13 @@ def relevant_wait(
         entry = _box_interference(s, t, box, tol)
         if entry is None:
             continue  # irrelevant at that instant
-        end_time = piece.t_end if np.isfinite(piece.t_end) else t_x
-        target = ref0 + traj.offset_at(end_time) if np.isfinite(piece.t_end) else start + w * 1e6
-        vertex = box[np.argmax(np.hypot(*(box - target).T))]  # step 5
+        # Step 5: the vertex farthest from the obstacle's target; for an obstacle that never stops
+        # the target is at infinity along its velocity, so that is the vertex farthest behind.
+        if np.isfinite(piece.t_end):
+            target = ref0 + traj.offset_at(piece.t_end)
+            vertex = box[np.argmax(np.hypot(*(box - target).T))]
+        else:
+            vertex = box[np.argmin(box @ w)]
         cross = _line_intersection(s, r, vertex, w)  # step 6
         t_clear = t_x
         if cross is not None and cross[1] > 0:
@@ -208,11 +212,9 @@ def paper_timeline(
     return np.array(rows), tuple(waits)
 
 
-def _evade_points(p: Array, mv: MovingEnvelope, m: BoxMap, env: Environment, t_at: float) -> list[Array]:
-    """Points beside ``p``, just outside the band ``mv`` sweeps along its motion near ``t_at``."""
-    pieces = [pc for pc in mv.trajectory.pieces(t_at) if np.any(pc.velocity != 0)]
-    if not pieces:
-        pieces = [pc for pc in mv.trajectory.pieces(0.0) if np.any(pc.velocity != 0)]
+def _evade_points(p: Array, mv: MovingEnvelope, m: BoxMap, env: Environment) -> list[Array]:
+    """Points beside ``p``, just outside the band ``mv`` sweeps along its first two moving pieces."""
+    pieces = [pc for pc in mv.trajectory.pieces(0.0) if np.any(pc.velocity != 0)]
     out = []
     margin = 10 * m.tol
     for pc in pieces[:2]:
@@ -284,7 +286,7 @@ def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap)
             end = mv.trajectory.end_time
             parked.append(Obstacle(obstacle.id, obstacle.shape_at(end)))
             continue
-        candidates = _evade_points(prefix[-1], mv, m, env, 0.0)
+        candidates = _evade_points(prefix[-1], mv, m, env)
         if not candidates:
             break
         prefix = [*prefix, candidates[0]]
