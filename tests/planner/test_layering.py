@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
+from tests.layering import imported_packages
 
 
 def test_importing_planner_pulls_in_neither_pydantic_fastapi_nor_zenoh() -> None:
-    code = (
-        "import sys, planner, planner.verify, planner.visibility, planner.direction, planner.sipp\n"
-        "print(' '.join(sorted({m.split('.')[0] for m in sys.modules} "
-        "& {'pydantic', 'fastapi', 'starlette', 'zenoh', 'schemas', 'service', 'uvicorn'})))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
+    modules = ["planner", "planner.verify", "planner.visibility", "planner.direction", "planner.sipp"]
+    forbidden = ["pydantic", "fastapi", "starlette", "zenoh", "schemas", "service", "uvicorn"]
+    assert imported_packages(modules, forbidden) == set()

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -15,6 +13,7 @@ from schemas.environment import PlanRequest
 from service import core
 from service.errors import INTERNAL_MESSAGE
 from service.settings import Settings
+from tests.layering import imported_packages
 from tests.scenarios import load_document, load_environment
 
 from .helpers import assert_error, assert_valid_plan, error_body
@@ -194,12 +193,8 @@ def test_batch_bytes_rejects_a_malformed_envelope() -> None:
 
 def test_schemas_and_core_import_no_web_framework() -> None:
     """Layering: the core is transport-agnostic, so Zenoh can use it without FastAPI."""
-    code = (
-        "import sys, schemas.environment, schemas.plan, schemas.convert, service.core, service.errors; "
-        "print(sorted(m for m in ('fastapi', 'starlette', 'uvicorn', 'zenoh') if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
-    assert out.strip() == "[]"
+    modules = ["schemas.environment", "schemas.plan", "schemas.convert", "service.core", "service.errors"]
+    assert imported_packages(modules, ["fastapi", "starlette", "uvicorn", "zenoh"]) == set()
 
 
 # --- with the real planners -------------------------------------------------------------------

@@ -22,6 +22,7 @@ from service.settings import Settings, ZenohSettings
 from service.zenoh_adapter import BUSY_MESSAGE, answer, refusal
 from service.zenoh_config import build_config, describe, ephemeral_endpoint
 from service.zenoh_keys import Keys
+from tests.layering import imported_packages
 from tests.scenarios import load_document
 
 from .helpers import PLANNING_HEADERS, assert_error, error_body
@@ -285,9 +286,5 @@ def test_serve_respects_zenoh_disabled_in_the_environment(monkeypatch: pytest.Mo
 
 
 def test_the_robot_client_imports_neither_planner_nor_pydantic() -> None:
-    code = (
-        "import sys, service.client; "
-        "print(sorted(m for m in ('planner', 'schemas', 'pydantic', 'fastapi', 'numpy') if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
-    assert out.strip() == "[]"
+    among = ["planner", "schemas", "pydantic", "fastapi", "numpy"]
+    assert imported_packages(["service.client"], among) == set()
