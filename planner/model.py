@@ -19,6 +19,7 @@ from .geometry import (
     point_in_polygon,
     point_segment_distance,
     polygon_centroid,
+    polyline_length,
     signed_area,
 )
 from .motion import Trajectory
@@ -272,7 +273,7 @@ class Plan:
 
     @property
     def length(self) -> float:
-        return float(sum(s.length for s in self.segments))
+        return polyline_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
 
     @property
     def duration(self) -> float:
