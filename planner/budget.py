@@ -45,5 +45,12 @@ class Budget:
         left = max(0.0, self.deadline - time.perf_counter())
         return Budget(left * fraction, stride=self._stride)
 
+    def remaining(self) -> float:
+        """Seconds left (``inf`` without a limit, 0 once passed): what a compiled search that
+        keeps its own deadline is given."""
+        if self.deadline is None:
+            return float("inf")
+        return max(0.0, self.deadline - time.perf_counter())
+
     def expired(self) -> bool:
         return self.deadline is not None and time.perf_counter() > self.deadline

@@ -1,78 +1,380 @@
-"""The ``visibility`` planner: exact shortest paths around polygonal envelopes, prepared once.
+"""The ``visibility`` planner: exact shortest paths around rounded obstacles, in the compiled kernel.
 
-:func:`prepare` (:mod:`planner.staticmap`) turns the static obstacles of an environment into an
-immutable :class:`StaticMap`: the union of their envelopes as oriented rings, the rings' convex
-vertices (the only points where a shortest path can bend), a grid index over the ring edges
-(:mod:`planner.visgraph`), a tangent-direction index (:mod:`planner.tangents`) and a lazily
-filled cache of vertex neighbours. :func:`shortest_path` answers a (start, goal) query with A*.
+:func:`prepare` turns the static obstacles of an environment into an immutable :class:`StaticMap`
+(the kernel's, ``planner._kernel``, C++17 through nanobind; sources in ``kernel/``);
+:func:`shortest_path` answers a (start, goal) query on it.
+
+Geometry
+--------
+The robot's centre must keep ``s = radius + clearance`` from every obstacle, so an obstacle
+forbids the points closer than ``s`` to it: its Minkowski sum with the safety disc, whose boundary
+is the shape's edges offset by exactly ``s`` joined by circular arcs of radius ``s`` around the
+convex corners (one circle of radius ``r + s`` for a circle obstacle). The kernel works on that set
+exactly and never builds an envelope polygon: a segment is free when its distance to every
+obstacle is at least ``s`` (less the tolerance, so touching is allowed and a gap of exactly
+``2 s`` stays open), and a shortest path is a chain of segments tangent to two of those circles
+joined by arcs along one. Overlapping obstacles, concave shapes and holes need nothing special.
+
+With ``s`` below the format's touching tolerance (1e-6 m) the robot plans as a point: a path may
+start or end on an edge, run along edges and pass through a corner two obstacles share; only the
+obstacles' interiors are forbidden.
 
 Search
 ------
-Vertices are expanded lazily: a vertex's successors are computed when A* pops it, and only along
-*taut* edges. At a ring vertex ``u`` with neighbours ``a`` (before) and ``b`` (after) on its ring,
-a shortest path can only pass tangentially: its direction lies in the cone ``T(u)`` between
-``u - a`` and ``b - u`` while wrapping ``u`` counter-clockwise (obstacle on its left, ``sigma =
-+1``), or in ``-T(u)`` wrapping clockwise (``sigma = -1``), and it turns towards the obstacle. So an
-edge ``u -> v`` is used only when it is tangent at both ends (bitangent), it leaves ``u`` turning
-the same way it arrived, and ``u``'s ring neighbours lie on the obstacle side. Candidate ``v`` are
-found through an index of the cones' directions (an edge's direction must lie in the cones of both
-ends), so an expansion only looks at the vertices whose tangent points the right way. The
-heuristic is the Euclidean distance to the goal (admissible and consistent), so A* returns a
-shortest path.
+A* over tangent points: a state is the arrival at a circle along a tangent segment, expanded
+along the tangent segments that leave the same circle further on, the same way round, within the
+corner's arc. The heuristic (straight distance to the goal) is consistent, so the result is the
+**true shortest path** up to the tolerance. Segments and arcs are tested only when their state
+reaches the top of the heap, and a circle's candidate successors are gathered from a grid in bands
+of growing distance, each band only when a lower bound on what it could offer comes up.
 
-Visibility is checked lazily: near successors of a convex chain in one batch when its cones are
-computed, everything else (far successors, edges from the start and to the goal) only when the
-edge reaches the top of the heap, in small batches. A cone's far band is not even computed until a
-lower bound on the ``f`` of anything in it comes up; for cones pointing away from the goal it
-never does.
+On the wire a plan is a polyline: every wrapped arc is emitted as the polyline circumscribing it
+(outside the circle, so the robot never comes closer than ``s`` to the corner it wraps), with steps
+of at most ``ARC_STEP`` radians, which makes the path at most :data:`PATH_LENGTH_BOUND` (1e-4)
+longer than the true shortest path. Where such a polyline would come closer than ``s`` to a
+neighbouring obstacle its steps are refined until it does not.
 
-Guarantees
-----------
-The path is a shortest path for the polygonal envelopes (optimal up to the geometric tolerance);
-envelopes are outer approximations of the true forbidden regions (see :mod:`planner.envelopes`),
-so the path is safe, and with exact envelopes it is at most :data:`~planner.envelopes.PATH_LENGTH_BOUND`
-(< 0.1 %) longer than the true shortest path. Envelopes are built at ``safety - tol`` so that two
-envelopes that exactly touch (a gap of exactly ``2 (radius + clearance)``) stay apart and the gap
-stays passable; a path may come within ``2 tol`` (about ``1e-9`` of the scene's size, far below the
-format's 1e-6 m touching tolerance) of the exact clearance.
+Threads and budgets
+-------------------
+The map never changes once built, and the kernel releases the GIL while it works, so queries on
+one map run in parallel from several threads. Budgets are deadlines checked inside the kernel,
+in preparation too; on expiry :class:`~planner.errors.BudgetExceeded`, never a late answer.
 
-Start or goal inside an envelope
---------------------------------
-The exact envelope overshoots the true offset by up to ``s (1 / cos(delta / 2) - 1)`` at arcs, so a
-valid start (at least ``s`` from every obstacle) may lie just inside it. A segment from such a point
-is allowed when its part inside the envelope keeps at least ``min(s, d0) - tol`` from every true
-obstacle shape (``d0``: the point's own clearance) and the rest is free as usual; such a start
-connects to the vertices within a few ``s`` in any direction. The same holds for a goal. A start
-closer than ``s`` (refused by :func:`planner.plan` as ``StartBlocked``) may thus back away without
-ever getting closer; a start walled in raises :class:`NoPath`.
-
-Workspace
----------
-The robot's centre must stay inside the workspace box: vertices outside it are dropped, and since
-the box is convex a segment between two points inside stays inside. Where an envelope meets the
-box the free space has a convex corner, where shortest paths never bend, so no vertex is missing.
+Coordinates are translated to the scene's centre before they reach the kernel, so a scene far from
+the origin (1e8 m) plans like the same scene at the origin.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from . import _kernel
 from .budget import Budget
-from .errors import NoPath
-from .geometry import Array, as_points
-from .model import Environment, Plan
-from .staticmap import StaticMap, prepare
-from .tangents import BLOCKED, FREE
+from .envelopes import ENVELOPE_KINDS, box_envelope
+from .errors import BudgetExceeded, InvalidEnvironment, NoPath
+from .geometry import TOUCH_TOL, Array, as_points, tolerance
+from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Workspace
 
-__all__ = ["StaticMap", "prepare", "shortest_path", "plan_visibility", "path_plan"]
+__all__ = [
+    "ARC_STEP",
+    "PATH_LENGTH_BOUND",
+    "StaticMap",
+    "prepare",
+    "shortest_path",
+    "plan_visibility",
+    "path_plan",
+]
+
+ARC_STEP: float = _kernel.ARC_STEP
+"""Largest angle (radians) of one step of an emitted (circumscribed) arc."""
+
+PATH_LENGTH_BOUND = math.tan(ARC_STEP / 2) / (ARC_STEP / 2) - 1.0
+"""Relative extra length of an emitted path over the true shortest path (< 1e-4)."""
+
+STANDING_STEP = math.pi / 4
+"""Angle between the standing points :attr:`StaticMap.vertices` offers the timing layer around a
+circle (the arcs are circumscribed in steps of this: a few points a corner)."""
 
 
-# --- queries ----------------------------------------------------------------------------------------
+class StaticMap:
+    """The prepared static obstacles: the kernel's map and what the timing layer asks of it.
+
+    Immutable; safe to share between threads. Build it with :func:`prepare`.
+
+    Attributes
+    ----------
+    envelope:
+        ``"exact"`` (the Minkowski sums) or ``"box"`` (the paper's amplified boxes).
+    safety:
+        ``radius + clearance``, metres.
+    tol:
+        The geometric tolerance of the scene (``planner.geometry.tolerance`` of its size).
+    workspace:
+        The box the robot's centre must stay in, or ``None``.
+    vertices:
+        ``(n, 2)`` standing points for the timing layer: each circle's arc circumscribed in steps
+        of :data:`STANDING_STEP` (its corner itself for a point robot), where free.
+    """
+
+    __slots__ = ("envelope", "safety", "tol", "workspace", "vertices", "_kernel", "_origin", "_ein", "_eout")
+
+    def __init__(
+        self,
+        kernel: Any,
+        *,
+        envelope: str,
+        safety: float,
+        tol: float,
+        origin: Array,
+        workspace: Workspace | None,
+    ) -> None:
+        self._kernel = kernel
+        self._origin = origin
+        self.envelope = envelope
+        self.safety = safety
+        self.tol = tol
+        self.workspace = workspace
+        pts, ein, eout = _standing_points(kernel)
+        free = kernel.points_free(pts).astype(bool) if len(pts) else np.zeros(0, bool)
+        self.vertices = as_points(pts[free] + origin)
+        self._ein = _frozen(ein[free])
+        self._eout = _frozen(eout[free])
+
+    @property
+    def node_count(self) -> int:
+        """Circles a path may wrap (convex corners and circle obstacles)."""
+        return int(self._kernel.node_count)
+
+    @property
+    def point_mode(self) -> bool:
+        """Does the robot plan as a point (``safety`` below the touching tolerance)?"""
+        return bool(self._kernel.point_mode)
+
+    def shortest_path(self, start: Array, goal: Array, budget: Budget | None = None) -> tuple[Array, dict[str, int]]:
+        """See :func:`shortest_path`."""
+        s = np.asarray(start, dtype=np.float64).reshape(2)
+        g = np.asarray(goal, dtype=np.float64).reshape(2)
+        stats = {"vertices": self.node_count, "expansions": 0, "visibility_checks": 0}
+        if s[0] == g[0] and s[1] == g[1]:
+            if not self.in_workspace(s):
+                raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
+            return as_points([s]), stats
+        a, b = s - self._origin, g - self._origin
+        try:
+            status, pts, _, expansions, pushes, checks = self._kernel.shortest_path(
+                float(a[0]), float(a[1]), float(b[0]), float(b[1]), _seconds(budget)
+            )
+        except _kernel.KernelTimeout:
+            raise _timeout(budget) from None
+        stats.update(expansions=int(expansions), pushes=int(pushes), visibility_checks=int(checks))
+        if status == 3:
+            raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
+        if status != 0:
+            raise NoPath(
+                "the goal cannot be reached: every way is blocked by obstacles",
+                point=(float(g[0]), float(g[1])),
+            )
+        out = np.asarray(pts) + self._origin
+        out[0], out[-1] = s, g  # exactly the given points, whatever the translation rounded
+        return as_points(out), stats
+
+    def in_workspace(self, p: Array | Sequence[float]) -> bool:
+        """Is ``p`` inside the workspace (within ``tol``), or is there none?"""
+        return self.workspace is None or self.workspace.contains(p, self.tol)
+
+    def point_free(self, p: Array | Sequence[float]) -> bool:
+        """Is ``p`` at least ``safety`` from every obstacle (touching allowed) and in the workspace?"""
+        q = np.asarray(p, dtype=np.float64).reshape(1, 2) - self._origin
+        return bool(self._kernel.points_free(q)[0])
+
+    def segment_free(self, a: Array | Sequence[float], b: Array | Sequence[float]) -> bool:
+        """Is segment ``a b`` free: at least ``safety`` from every obstacle, inside the workspace?
+
+        An end that itself touches an obstacle (closer than ``safety`` by less than the touching
+        tolerance) may leave along a segment that keeps its own clearance.
+        """
+        pa = np.asarray(a, dtype=np.float64).reshape(1, 2)
+        pb = np.asarray(b, dtype=np.float64).reshape(1, 2)
+        thr = min(self._threshold(pa[0]), self._threshold(pb[0]))
+        return bool(self._kernel.segments_free(pa - self._origin, pb - self._origin, thr)[0])
+
+    def visible_from(self, point: Array | Sequence[float]) -> Array:
+        """Indices of the :attr:`vertices` visible from ``point`` along segments tangent there
+        (the only ones a shortest path from ``point`` goes to first)."""
+        p = np.asarray(point, dtype=np.float64).reshape(2)
+        d = self.vertices - p
+        cand = np.flatnonzero(self._tangent(np.arange(len(self.vertices)), d))
+        return cand[self._free_from(p, self.vertices[cand])]
+
+    def neighbours(self, u: int, sigma: int | None = None) -> Array:
+        """Indices of the :attr:`vertices` joined to vertex ``u`` by a free segment tangent at both
+        ends. ``sigma`` (the wrap direction) is accepted for the timing layer and not used: both
+        directions are returned."""
+        p = self.vertices[u]
+        d = self.vertices - p
+        idx = np.arange(len(self.vertices))
+        ok = self._tangent(idx, d) & self._tangent(np.full_like(idx, u), d) & (idx != u)
+        cand = np.flatnonzero(ok)
+        return cand[self._free_from(p, self.vertices[cand])]
+
+    # --- helpers ------------------------------------------------------------------------------
+
+    def _threshold(self, p: Array) -> float:
+        need = float(self._kernel.need)
+        if self.point_mode:
+            return need
+        q = p - self._origin
+        return min(need, float(self._kernel.clearance(float(q[0]), float(q[1]), self.safety)) - self.tol)
+
+    def _free_from(self, p: Array, targets: Array) -> Array:
+        if len(targets) == 0:
+            return np.zeros(0, dtype=bool)
+        a = np.broadcast_to(p - self._origin, targets.shape)
+        return self._kernel.segments_free(np.ascontiguousarray(a), targets - self._origin, self._threshold(p)).astype(
+            bool
+        )
+
+    def _tangent(self, idx: Array, d: Array) -> Array:
+        """Is the line along ``d`` through vertex ``idx`` tangent there (both sides of the vertex's
+        polygon on one side of it, within tol)?"""
+        tl = self.tol * np.hypot(d[:, 0], d[:, 1])
+        ein, eout = self._ein[idx], self._eout[idx]
+        c1 = ein[:, 0] * d[:, 1] - ein[:, 1] * d[:, 0]
+        c2 = d[:, 0] * eout[:, 1] - d[:, 1] * eout[:, 0]
+        return np.asarray((((c1 >= -tl) & (c2 >= -tl)) | ((c1 <= tl) & (c2 <= tl))) & (tl > 0))
+
+
+def _frozen(a: Array) -> Array:
+    out = np.ascontiguousarray(a, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def _standing_points(kernel: Any) -> tuple[Array, Array, Array]:
+    """Each node circle's arc circumscribed in steps of at most :data:`STANDING_STEP`, with the
+    directions of the polyline's sides at each point (a point robot's corner: the corner)."""
+    centres, rho, ein, eout, turn, full = (np.asarray(a) for a in kernel.nodes())
+    pts: list[Array] = []
+    e_in: list[Array] = []
+    e_out: list[Array] = []
+    corners = rho == 0
+    if corners.any():
+        pts.append(centres[corners])
+        e_in.append(ein[corners])
+        e_out.append(eout[corners])
+    round_ = np.flatnonzero(~corners)
+    if len(round_):
+        width = np.where(full[round_] != 0, 2 * math.pi, turn[round_])
+        steps = np.maximum(1, np.ceil(width / STANDING_STEP - 1e-12)).astype(np.int64)
+        delta = width / steps
+        owner = np.repeat(np.arange(len(round_)), steps)
+        j = np.arange(len(owner)) - np.repeat(np.cumsum(steps) - steps, steps)
+        node = round_[owner]
+        # The arc starts at the outward normal of the incoming edge (its right-hand normal).
+        start = np.where(full[node] != 0, 0.0, np.arctan2(-ein[node, 0], ein[node, 1]))
+        angle = start + (j + 0.5) * delta[owner]
+        far = rho[node] / np.cos(0.5 * delta[owner]) * (1 + 1e-9) + 1e-12
+        pts.append(centres[node] + far[:, None] * np.column_stack((np.cos(angle), np.sin(angle))))
+        half = 0.5 * delta[owner]
+        for sign, out in ((-1.0, e_in), (1.0, e_out)):
+            a = angle + sign * half
+            out.append(np.column_stack((-np.sin(a), np.cos(a))))
+    if not pts:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+    return np.vstack(pts), np.vstack(e_in), np.vstack(e_out)
+
+
+def _seconds(budget: Budget | None) -> float:
+    return math.inf if budget is None else budget.remaining()
+
+
+def _timeout(budget: Budget | None) -> BudgetExceeded:
+    limit = "" if budget is None or budget.seconds is None else f" of {budget.seconds:g} s"
+    return BudgetExceeded(f"planning exceeded its time budget{limit}")
+
+
+def _scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None) -> float:
+    """:func:`planner.geometry.tolerance` of the scene's size (its bounding box's larger side).
+
+    The size, not the largest coordinate: coordinates reach the kernel relative to the scene's
+    centre, so a small scene far from the origin keeps a tolerance relative to its own features.
+    """
+    boxes = [sh.bounds for sh in shapes]
+    if workspace is not None:
+        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
+    if not boxes:
+        return tolerance(1.0)
+    b = np.asarray(boxes, dtype=np.float64)
+    return tolerance(max(float(b[:, 2].max() - b[:, 0].min()), float(b[:, 3].max() - b[:, 1].min())))
+
+
+def _origin(shapes: Sequence[Shape], workspace: Workspace | None) -> Array:
+    boxes = [sh.bounds for sh in shapes]
+    if workspace is not None:
+        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
+    if not boxes:
+        return np.zeros(2)
+    b = np.asarray(boxes, dtype=np.float64)
+    return np.array([0.5 * (b[:, 0].min() + b[:, 2].max()), 0.5 * (b[:, 1].min() + b[:, 3].max())])
+
+
+def prepare(
+    obstacles: Sequence[Obstacle],
+    robot: Robot,
+    *,
+    envelope: str = "exact",
+    workspace: Workspace | None = None,
+    budget: Budget | None = None,
+) -> StaticMap:
+    """Prepare the static obstacles for many shortest-path queries.
+
+    Parameters
+    ----------
+    obstacles:
+        The obstacles; moving ones are ignored.
+    robot:
+        The robot (only ``radius + clearance`` matters).
+    envelope:
+        ``"exact"`` (default): the obstacles grown by ``radius + clearance`` exactly; ``"box"``:
+        the paper's amplified bounding boxes, on which the robot then plans as a point.
+    workspace:
+        The box the robot's centre must stay in, or ``None``.
+    budget:
+        A deadline, checked inside the kernel while it builds the map.
+
+    Raises
+    ------
+    InvalidEnvironment
+        Unknown envelope kind.
+    BudgetExceeded
+    """
+    if envelope not in ENVELOPE_KINDS:
+        raise InvalidEnvironment(f"unknown envelope {envelope!r}", field="planner.envelope")
+    shapes = tuple(o.shape for o in obstacles if not o.is_moving)
+    tol = _scene_tolerance(shapes, workspace)
+    origin = _origin(shapes, workspace)
+    safety = robot.safety
+    polygons: list[Array] = []
+    discs: list[tuple[float, float, float]] = []
+    for sh in shapes:
+        if envelope == "box":
+            polygons.append(box_envelope(sh, safety) - origin)
+        elif isinstance(sh, Circle):
+            discs.append((float(sh.center[0] - origin[0]), float(sh.center[1] - origin[1]), sh.radius))
+        else:
+            polygons.append(np.asarray(sh.vertices) - origin)
+    # Below the touching tolerance the robot plans as a point (and on boxes, which already hold
+    # the safety distance, always).
+    kernel_safety = 0.0 if envelope == "box" or safety < TOUCH_TOL else safety
+    counts = [len(p) for p in polygons]
+    offsets = np.zeros(len(polygons) + 1, dtype=np.int32)
+    np.cumsum(counts, out=offsets[1:])
+    verts = np.vstack(polygons) if polygons else np.zeros((0, 2))
+    ws = None
+    if workspace is not None:
+        ws = (
+            workspace.min_x - origin[0],
+            workspace.min_y - origin[1],
+            workspace.max_x - origin[0],
+            workspace.max_y - origin[1],
+        )
+    try:
+        kernel = _kernel.StaticMap.build(
+            np.ascontiguousarray(verts, dtype=np.float64),
+            offsets,
+            np.asarray(discs, dtype=np.float64).reshape(-1, 3),
+            kernel_safety,
+            tol,
+            ws,
+            _seconds(budget),
+        )
+    except _kernel.KernelTimeout:
+        raise _timeout(budget) from None
+    return StaticMap(kernel, envelope=envelope, safety=safety, tol=tol, origin=origin, workspace=workspace)
 
 
 def shortest_path(
@@ -82,220 +384,22 @@ def shortest_path(
     *,
     budget: Budget | None = None,
 ) -> tuple[Array, dict[str, int]]:
-    """Shortest path from ``start`` to ``goal`` around the prepared envelopes (A*).
-
-    Parameters
-    ----------
-    m:
-        The prepared map.
-    start, goal:
-        Points ``(2,)`` in metres.
-    budget:
-        Checked cooperatively in the search loop.
+    """Shortest path from ``start`` to ``goal`` around the prepared obstacles.
 
     Returns
     -------
     points, stats
-        ``(k, 2)`` path points from start to goal (``k >= 2``, or ``1`` when start equals goal)
-        and search statistics ``vertices``, ``expansions``, ``visibility_checks``.
+        ``(k, 2)`` path points from start to goal (``k >= 2``, or ``1`` when start equals goal),
+        arcs circumscribed; stats ``vertices`` (circles), ``expansions``, ``pushes``,
+        ``visibility_checks``.
 
     Raises
     ------
     NoPath
-        The goal cannot be reached (walled in, truly blocked, or outside the workspace).
+        The goal cannot be reached (walled in, or start or goal outside the workspace).
     BudgetExceeded
-
-    Notes
-    -----
-    Optimal for the polygonal envelopes (module docstring): the Euclidean heuristic is consistent,
-    taut pruning keeps every shortest path, and every edge is checked before it is pushed.
     """
-    s = np.asarray(start, dtype=np.float64).reshape(2)
-    t = np.asarray(goal, dtype=np.float64).reshape(2)
-    n = len(m.vertices)
-    stats = {"vertices": n, "expansions": 0, "visibility_checks": 0}
-    checks_before = m._checks[0]
-    if not (m.in_workspace(s) and m.in_workspace(t)):
-        raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
-    if s[0] == t[0] and s[1] == t[1]:
-        return as_points([s]), stats
-    s_in, t_in = (bool(x) for x in m.index.inside(np.vstack((s, t))))
-    xy = m._xy
-    sx, sy = float(s[0]), float(s[1])
-    gx, gy = float(t[0]), float(t[1])
-    start_node, goal_node = n, n + 1
-    n_bands = m.band_count
-    assert n_bands <= _BANDS
-    best = [math.inf] * (n + 2)  # lowest g of a checked edge into each node
-    done = [False] * (n + 2)
-    parent = [-1] * (n + 2)
-    sigma = [0] * (n + 2)
-    # Entries: f, g, node, parent, sigma, j. j = -1: a checked edge; j >= 0: an unchecked edge
-    # from the parent's cone (2 * (_BANDS * its index there + band) + 1 if clockwise); j = -2: an
-    # unchecked edge from the start or to the goal; j <= -3: far band b >= 1 of the node's cone,
-    # deferred (j = -3 - 2 (b - 1) - 1 if clockwise). Unchecked edges are checked in batches at
-    # the top.
-    heap: list[tuple[float, float, int, int, int, int]] = []
-    direct = math.hypot(gx - sx, gy - sy)
-    heap.append((direct, direct, goal_node, start_node, 0, -2))
-    ok, sig = m._tangent(np.arange(n), m.vertices - s)
-    sig = sig.astype(np.int64)
-    if s_in:
-        # A start inside an arc's overshoot leaves through a nearby vertex in any direction, and
-        # that vertex may then be wrapped either way (sigma 0).
-        near = np.hypot(*(m.vertices - s).T) <= _ESCAPE * m.safety
-        sig[near & ~ok] = 0
-        ok |= near
-    for v, sv in zip(np.flatnonzero(ok).tolist(), sig[ok].tolist(), strict=True):
-        x, y = xy[v]
-        g = math.hypot(x - sx, y - sy)
-        heap.append((g + math.hypot(gx - x, gy - y), g, v, start_node, sv, -2))
-    heapq.heapify(heap)
-
-    def point(node: int) -> tuple[float, float]:
-        return (sx, sy) if node == start_node else ((gx, gy) if node == goal_node else xy[node])
-
-    def relax(u: int, g: float, su: int, sc: int, band: int, d_in: tuple[float, float]) -> None:
-        """Push the successors of ``u`` from one band of its cone wrapped with ``sc``."""
-        ux, uy = xy[u]
-        tl = m.tol * math.hypot(*d_in)
-        cone = m._cone(u, sc, band)
-        tag = 2 * band + (0 if sc > 0 else 1)
-        step = 2 * _BANDS
-        for k, v in enumerate(cone.idx):
-            status = cone.status[k]
-            if done[v] or status == BLOCKED:
-                continue
-            gv = g + cone.dist[k]
-            if gv >= best[v]:
-                continue
-            vx, vy = xy[v]
-            # Taut: leave turning the way the path wraps u.
-            if su * (d_in[0] * (vy - uy) - d_in[1] * (vx - ux)) < -tl:
-                continue
-            fv = gv + math.hypot(gx - vx, gy - vy)
-            if status == FREE:
-                best[v] = gv
-                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], -1))
-            else:
-                heapq.heappush(heap, (fv, gv, v, u, cone.sig[k], step * k + tag))
-
-    while heap:
-        if budget is not None:
-            budget.check()
-        f, g, u, p, su, j = heapq.heappop(heap)
-        if j <= -3:
-            # A far band of an expanded vertex's cone, deferred until its lower bound on f came
-            # up: most far bands (pointing away from the goal) never do. The next band waits
-            # behind its own (larger) bound.
-            px, py = point(p)
-            band, cw = (-3 - j) // 2 + 1, (-3 - j) % 2
-            sc = -1 if cw else 1
-            relax(u, g, su, sc, band, (xy[u][0] - px, xy[u][1] - py))
-            if band + 1 < n_bands:
-                far = g + m.far_bound(u, sc, (gx, gy), band + 1)
-                heapq.heappush(heap, (far, g, u, p, su, j - 2))
-            continue
-        if done[u]:
-            continue
-        if j != -1:
-            batch = [(f, g, u, p, su, j)]
-            window = f + _BATCH_WINDOW * f + m.tol
-            # Checked edges and deferred bands inside the window are set aside (and put back),
-            # so that they do not cut the batch short.
-            aside = []
-            while heap and len(batch) < _BATCH and heap[0][0] <= window:
-                entry = heapq.heappop(heap)
-                if entry[5] == -1 or entry[5] <= -3:
-                    aside.append(entry)
-                elif not done[entry[2]]:
-                    batch.append(entry)
-            for entry in aside:
-                heapq.heappush(heap, entry)
-            stats["visibility_checks"] += len(batch)
-            checked = _check(m, batch, start_node, goal_node, point, s_in, t_in)
-            for entry, free in zip(batch, checked, strict=True):
-                if entry[5] >= 0:  # remember it in the cone (for later queries too)
-                    k, band, cw = entry[5] // (2 * _BANDS), (entry[5] // 2) % _BANDS, entry[5] % 2
-                    m._cones[(entry[3], -1 if cw else 1, band)].status[k] = FREE if free else BLOCKED
-                if free and entry[1] < best[entry[2]]:
-                    best[entry[2]] = entry[1]
-                    heapq.heappush(heap, entry[:5] + (-1,))
-            continue
-        done[u] = True
-        parent[u] = p
-        sigma[u] = su
-        if u == goal_node:
-            break
-        stats["expansions"] += 1
-        ux, uy = xy[u]
-        px, py = point(p)
-        d_in = (ux - px, uy - py)
-        to_goal = (gx - ux, gy - uy)
-        toward_goal = su == 0 or m.departs(u, su, to_goal, d_in)
-        if toward_goal or (t_in and math.hypot(*to_goal) <= _ESCAPE * m.safety):
-            gg = g + math.hypot(gx - ux, gy - uy)
-            if gg < best[goal_node]:
-                heapq.heappush(heap, (gg, gg, goal_node, u, 0, -2))
-        for sc in (su,) if su != 0 else (1, -1):
-            relax(u, g, su, sc, 0, d_in)
-            if n_bands > 1:
-                far = g + m.far_bound(u, sc, (gx, gy), 1)
-                heapq.heappush(heap, (far, g, u, p, su, -3 if sc > 0 else -4))
-    stats["visibility_checks"] += m._checks[0] - checks_before
-    if not done[goal_node]:
-        raise NoPath(
-            "the goal cannot be reached: every way is blocked by obstacles' envelopes",
-            point=(gx, gy),
-        )
-    chain = [goal_node]
-    while chain[-1] != start_node:
-        chain.append(parent[chain[-1]])
-    return as_points([point(v) for v in reversed(chain)]), stats
-
-
-_ESCAPE = 3.0
-"""A start (goal) inside an envelope's overshoot connects to vertices within this many safety
-distances in any direction (the segment's clearance is then checked against the true shapes)."""
-
-_BANDS = 64
-"""Cone bands fit in a heap entry's tag (bands double in width, so 64 is never reached)."""
-
-_BATCH = 64
-_BATCH_WINDOW = 0.05
-"""Unchecked edges are checked together: up to ``_BATCH`` of them from the top of the heap whose
-``f`` is within ``_BATCH_WINDOW`` (relative) of the first (a few speculative checks for far fewer
-numpy calls)."""
-
-
-def _check(
-    m: StaticMap,
-    batch: list[tuple[float, float, int, int, int, int]],
-    start_node: int,
-    goal_node: int,
-    point: Any,
-    s_in: bool,
-    t_in: bool,
-) -> list[bool]:
-    """Check the edges of heap entries ``batch``; record cone edges' results in their cones."""
-    free = [False] * len(batch)
-    plain: list[int] = []
-    for i, (_, _, v, p, _, _) in enumerate(batch):
-        a_in = s_in and p == start_node
-        b_in = t_in and v == goal_node
-        if a_in or b_in:
-            a = np.asarray(point(p))
-            b = np.asarray(point(v))
-            free[i] = bool(m._free(a[None, :], b[None, :], a_in, b_in)[0])
-        else:
-            plain.append(i)
-    if plain:
-        a = np.array([point(batch[i][3]) for i in plain])
-        b = np.array([point(batch[i][2]) for i in plain])
-        blocked = m.index.blocked(a, b).tolist()
-        for i, bl in zip(plain, blocked, strict=True):
-            free[i] = not bl
-    return free
+    return m.shortest_path(np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64), budget)
 
 
 def plan_visibility(
@@ -309,18 +413,15 @@ def plan_visibility(
 
     A static environment's plan drives the shortest path at robot speed without waits
     (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
-    :func:`planner.timing.plan_timed`.
+    :func:`planner.sipp.plan_timed`. ``static_map`` is ``prepare(...)`` of ``env``'s static
+    obstacles, reused across queries.
 
     Raises
     ------
     NoPath, BudgetExceeded, InvalidEnvironment
-
-    ``static_map`` is ``prepare(...)`` of ``env``'s static obstacles, reused across queries.
     """
     if static_map is None:
-        static_map = prepare(
-            env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
-        )
+        static_map = prepare(env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget)
     path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
     if env.moving_obstacles:
         from .sipp import plan_timed

@@ -24,10 +24,11 @@ from planner import (
     rectangle,
 )
 from planner.checks import check_environment
-from planner.envelopes import PATH_LENGTH_BOUND
+from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
+from planner.envelopes import envelope_geometry
 from planner.geometry import polyline_length
 from planner.model import Shape
-from planner.visibility import path_plan, plan_visibility, prepare, shortest_path
+from planner.visibility import PATH_LENGTH_BOUND, path_plan, plan_visibility, prepare, shortest_path
 from tests.planner.reference import reference_length
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
@@ -47,11 +48,24 @@ def _verify(env: Environment, plan: planner.Plan) -> None:
 
 
 def _reference(env: Environment, m: planner.visibility.StaticMap) -> float:
+    """The brute-force shortest path around the envelopes as GEOS builds them (arcs circumscribed
+    in 0.1 rad steps: at most ``POLYGON_BOUND`` longer than the true shortest path), through every
+    ring vertex. Independent of the kernel: it shares no code with it."""
+    import shapely
+
     w = env.workspace
     box = None if w is None else (w.min_x, w.min_y, w.max_x, w.max_y)
-    return reference_length(
-        m.envelopes.geometry, m.envelopes.points, np.asarray(env.start), np.asarray(env.goal), box, tol=m.tol
-    )
+    shapes = [o.shape for o in env.obstacles if not o.is_moving]
+    geometry = envelope_geometry(shapes, env.robot.safety - m.tol, "exact")
+    rings = shapely.get_rings(shapely.get_parts(geometry))
+    points = np.vstack([shapely.get_coordinates(r)[:-1] for r in rings]) if len(rings) else np.zeros((0, 2))
+    return reference_length(geometry, points, np.asarray(env.start), np.asarray(env.goal), box, tol=m.tol)
+
+
+def _matches_reference(ours: float, ref: float) -> bool:
+    """Ours is the true shortest path plus at most PATH_LENGTH_BOUND; the reference the same path
+    around circumscribed 0.1 rad polygons, at most POLYGON_BOUND longer than the true one."""
+    return ref / (1 + POLYGON_BOUND) - 1e-9 <= ours <= ref * (1 + PATH_LENGTH_BOUND) + 1e-9
 
 
 def _length(m: planner.visibility.StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -81,7 +95,7 @@ def test_small_scenarios_match_the_brute_force_reference(name: str) -> None:
     env = load_environment(name)
     m = prepare(env.obstacles, env.robot, workspace=env.workspace)
     ours = _length(m, env.start, env.goal)
-    assert ours == pytest.approx(_reference(env, m), rel=1e-9)
+    assert _matches_reference(ours, _reference(env, m))
 
 
 @pytest.mark.parametrize("name", ["edge-goal-walled", "edge-gap-narrow"])
@@ -176,8 +190,7 @@ def test_random_scenes_match_the_reference_verify_and_are_symmetric(env: Environ
         return
     path, _ = shortest_path(m, env.start, env.goal)
     ours = polyline_length(path)
-    assert ours <= ref * (1 + PATH_LENGTH_BOUND) + 1e-9
-    assert ours >= ref * (1 - 1e-9) - 1e-9  # the reference is optimal over all ring vertices
+    assert _matches_reference(ours, ref)
     _verify(env, path_plan(path, env.robot.speed, envelope="exact"))
     back = _length(m, env.goal, env.start)
     assert back == pytest.approx(ours, rel=1e-9, abs=1e-9)
@@ -224,17 +237,20 @@ def test_segments_may_touch_and_run_along_envelopes_but_not_cross_them() -> None
     assert not m.segment_free((-1.0, 3.0), (2.0, 3.0))  # leaves the workspace
 
 
-def test_a_start_in_the_arcs_overshoot_still_leaves() -> None:
+def test_a_start_exactly_at_the_safety_distance_leaves_around_the_disc() -> None:
     disc = Circle(np.array([5.0, 4.0]), 1.0)
     robot = Robot(0.3, 0.2, 1.0)
-    # On the ray through a vertex of the circumscribed 63-gon, just outside the true offset.
-    start = (5.0 + (1.0 + robot.safety) * 1.0005, 4.0)
+    start = (5.0 + 1.0 + robot.safety, 4.0)  # touching: exactly radius + clearance away
     env = Environment(robot, start, (0.5, 4.0), (Obstacle("disc", disc),), Workspace(0, 0, 10, 8))
     check_environment(env)
     m = prepare(env.obstacles, env.robot, workspace=env.workspace)
-    assert not m.point_free(start)  # inside the polygonal envelope...
+    assert m.point_free(start)
     plan = plan_visibility(env, envelope="exact")
-    _verify(env, plan)  # ...yet the plan is valid
+    _verify(env, plan)
+    # Round the safety circle (radius 1.5) from the start to the tangent towards the goal, 4.5
+    # from the centre, then straight: the true shortest path, emitted at most 1e-4 longer.
+    true = math.sqrt(4.5**2 - 1.5**2) + 1.5 * (math.pi - math.acos(1.5 / 4.5))
+    assert true - 1e-9 <= plan.length <= true * (1 + PATH_LENGTH_BOUND)
 
 
 def test_a_start_too_close_escapes_without_getting_closer() -> None:

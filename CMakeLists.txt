@@ -1,0 +1,22 @@
+# The compiled planning kernel, built by scikit-build-core (see pyproject.toml) into planner/.
+cmake_minimum_required(VERSION 3.18...3.31)
+project(detour_kernel LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.11 COMPONENTS Interpreter Development.Module REQUIRED)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+
+nanobind_add_module(_kernel NB_STATIC NOMINSIZE
+  kernel/bindings.cpp
+  kernel/static_map.cpp
+  kernel/shortest_path.cpp)
+target_compile_options(_kernel PRIVATE -O2 -Wall -Wextra)
+install(TARGETS _kernel LIBRARY DESTINATION planner)

@@ -1,0 +1,401 @@
+// A* over tangent points.
+//
+// A shortest path among the rounded obstacles is a chain of segments tangent to two node circles
+// (or leaving the start, or reaching the goal) joined by arcs along one circle, wrapped
+// counter-clockwise (sigma +1) or clockwise (-1). A search state (a "label") is the arrival at a
+// node's circle along one tangent segment: the node, its wrap, the arrival direction and point,
+// and the length so far. Expanding a label tries every tangent segment that leaves the same
+// circle after it, the same way round, within the corner's arc; the cost of a successor is the
+// arc to its departure point plus the segment. The heuristic is the straight distance from the
+// arrival point to the goal: admissible, and consistent because an arc is never shorter than its
+// chord, so the first goal label settled is a shortest path.
+//
+// Laziness keeps the work near the path: segments and arcs are tested for obstacles only when
+// their label reaches the top of the heap (most never do); a node's candidate successors are
+// gathered from the node grid in bands of growing distance, a band only when a lower bound on
+// the f of everything in it comes up (bands pointing away from the goal never do); a label whose
+// arrival another settled label of the same circle reaches at no more cost is not expanded.
+#include "shortest_path.hpp"
+
+#include <cstdio>
+#include <queue>
+#include <unordered_map>
+
+#include "arcs.hpp"
+
+namespace detour {
+
+namespace {
+
+constexpr int kFirstBand = 3;  // band 0: node-grid rings [0, 3); band b: [3 * 2^(b-1), 3 * 2^b)
+constexpr double kAngleTol = 1e-9;
+
+struct Cand {
+    int32_t to;
+    int8_t sigma;
+    V2 d, dep, arr;
+    double len;
+    double key;  // len + straight distance from arr to the goal: f less the arc and g
+};
+
+struct Label {
+    int32_t node;
+    int8_t sigma;
+    V2 d_in;  // arrival direction (unit)
+    V2 p;     // arrival point
+    V2 from;  // departure point on the parent's circle
+    double g;
+    double theta;  // arc swept on the parent's circle before leaving
+    int32_t parent;
+};
+
+// A heap entry: an unchecked label (band -1), or a settled label's cursor into the sorted
+// successors of one band (pos >= 0: the next to offer; pos -1: the band is not gathered yet).
+struct Entry {
+    double f, g;
+    int32_t label;
+    int32_t band;
+    int32_t pos;
+    bool operator<(const Entry& o) const { return f > o.f || (f == o.f && g < o.g); }
+};
+
+class Search {
+  public:
+    Search(const StaticMap& m, V2 start, V2 goal, Deadline& deadline)
+        : m_(m), nodes_(m.nodes()), n_(static_cast<int32_t>(nodes_.size())), start_(start), goal_(goal),
+          deadline_(deadline) {
+        const Grid& g = m.node_grid();
+        rings_ = std::max(g.nx, g.ny) + 1;
+        bands_ = 1;
+        while ((kFirstBand << (bands_ - 1)) < rings_) ++bands_;
+        double need = m.need();
+        // A start (goal) that touches an obstacle within the format's tolerance may leave (be
+        // reached) along segments keeping its own clearance.
+        thr_start_ = m.point_mode() ? 0.0 : std::min(need, m.clearance(start, m.safety(), scratch_) - m.tol());
+        thr_goal_ = m.point_mode() ? 0.0 : std::min(need, m.clearance(goal, m.safety(), scratch_) - m.tol());
+    }
+
+    PathResult run();
+
+  private:
+    V2 centre(int32_t v) const { return v == n_ ? start_ : (v == n_ + 1 ? goal_ : nodes_[v].c); }
+    double rho(int32_t v) const { return v >= n_ ? 0.0 : nodes_[v].rho; }
+    bool in_cone(int32_t v, int sigma, V2 d) const {
+        if (v >= n_ || nodes_[v].full) return true;
+        const Node& nd = nodes_[v];
+        V2 u = static_cast<double>(sigma) * d;
+        return cross(nd.ein, u) >= -kAngleTol && cross(u, nd.eout) >= -kAngleTol;
+    }
+    // Arc swept on label L's circle to leave along d, or -1 when a taut path cannot.
+    double sweep(const Label& L, V2 d) const {
+        if (L.node == n_) return 0.0;
+        double a = std::atan2(L.sigma * cross(L.d_in, d), dot(L.d_in, d));
+        if (a < 0) a += kTwoPi;
+        if (a > kTwoPi - kAngleTol) a = 0.0;
+        const Node& nd = nodes_[L.node];
+        if (!nd.full && a > nd.turn + kAngleTol) return -1.0;
+        return a;
+    }
+    uint64_t edge_key(int32_t a, int sa, int32_t b, int sb) const {
+        uint64_t width = 2 * static_cast<uint64_t>(n_ + 2);
+        return (2 * static_cast<uint64_t>(a) + (sa > 0)) * width + 2 * static_cast<uint64_t>(b) + (sb > 0);
+    }
+    const std::vector<Cand>& band(int32_t v, int sigma, int b);
+    // A start touching node w's circle (no tangent from it) joins the circle where it stands.
+    bool on_circle(int32_t v, int32_t w, int sw, Cand& k) const {
+        if (v != n_ || nodes_[w].rho <= 0) return false;
+        const Node& nd = nodes_[w];
+        V2 r = start_ - nd.c;
+        double n = norm(r);
+        if (!(n > 0) || n > nd.rho * (1 + 1e-9) + m_.tol()) return false;
+        V2 u{r.x / n, r.y / n};
+        k.d = static_cast<double>(sw) * left(u);
+        k.dep = start_;
+        k.arr = nd.c + nd.rho * u;
+        k.len = norm(k.arr - start_);
+        return true;
+    }
+    void expand(int32_t id);
+    void offer(int32_t id, int b, int32_t pos);
+    void push(int32_t id, const Cand& k);
+    double band_bound(const Label& L, int b) const;
+    bool valid(const Label& L);
+    bool dominated(const Label& L);
+    void tick() {
+        if (deadline_.expired()) throw Expired{};
+    }
+
+    const StaticMap& m_;
+    const std::vector<Node>& nodes_;
+    int32_t n_;
+    V2 start_, goal_;
+    Deadline& deadline_;
+    Scratch scratch_;
+    double thr_start_, thr_goal_;
+    int rings_, bands_;
+    std::vector<Label> labels_;
+    std::priority_queue<Entry> heap_;
+    std::unordered_map<uint64_t, std::vector<Cand>> bands_cache_;
+    std::unordered_map<uint64_t, int8_t> segment_ok_;
+    std::unordered_map<uint64_t, int32_t> closed_;         // edge -> settled label
+    std::unordered_map<uint64_t, std::vector<int32_t>> at_;  // (node, sigma) -> settled labels
+    uint64_t expansions_ = 0, pushes_ = 0;
+};
+
+const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
+    uint64_t key = (static_cast<uint64_t>(v) * 2 + (sigma > 0)) * 64 + static_cast<uint64_t>(b);
+    auto hit = bands_cache_.find(key);
+    if (hit != bands_cache_.end()) return hit->second;
+    std::vector<Cand>& out = bands_cache_[key];
+    const Grid& g = m_.node_grid();
+    V2 c = centre(v);
+    double kv = sigma * rho(v);
+    int i0 = g.cx(c.x), j0 = g.cy(c.y);
+    int lo = b == 0 ? 0 : (kFirstBand << (b - 1)), hi = b == 0 ? kFirstBand : (kFirstBand << b);
+    hi = std::min(hi, rings_ + 1);
+    auto take = [&](int i, int j) {
+        for (const int32_t* w = g.begin(i, j); w != g.end(i, j); ++w) {
+            if (*w == v) continue;
+            const Node& nd = nodes_[*w];
+            for (int sw : {1, -1}) {
+                Cand k;
+                k.to = *w;
+                k.sigma = static_cast<int8_t>(sw);
+                if (!tangent(c, kv, nd.c, sw * nd.rho, k.d, k.dep, k.arr, k.len) && !on_circle(v, *w, sw, k))
+                    continue;
+                if (!in_cone(v, sigma, k.d) || !in_cone(*w, sw, k.d)) continue;
+                if (!m_.in_workspace(k.dep) || !m_.in_workspace(k.arr)) continue;
+                V2 r = goal_ - k.arr;
+                k.key = k.len + std::sqrt(dot(r, r));
+                out.push_back(k);
+            }
+        }
+    };
+    for (int r = lo; r < hi; ++r) {
+        tick();
+        if (r == 0) {
+            take(i0, j0);
+            continue;
+        }
+        for (int i = i0 - r; i <= i0 + r; ++i) {
+            if (i < 0 || i >= g.nx) continue;
+            if (j0 - r >= 0) take(i, j0 - r);
+            if (j0 + r < g.ny) take(i, j0 + r);
+        }
+        for (int j = j0 - r + 1; j <= j0 + r - 1; ++j) {
+            if (j < 0 || j >= g.ny) continue;
+            if (i0 - r >= 0) take(i0 - r, j);
+            if (i0 + r < g.nx) take(i0 + r, j);
+        }
+    }
+    std::sort(out.begin(), out.end(), [](const Cand& a, const Cand& b) { return a.key < b.key; });
+    return out;
+}
+
+double Search::band_bound(const Label& L, int b) const {
+    const Grid& g = m_.node_grid();
+    int ring = kFirstBand << (b - 1);
+    double rb = rho(L.node);
+    double lmin = std::max(0.0, (ring - 1) * g.cell - rb - m_.max_rho());
+    V2 c = centre(L.node);
+    double to_goal;
+    if (L.node >= n_ || nodes_[L.node].full) {
+        to_goal = std::fabs(norm(goal_ - c) - lmin);
+    } else {
+        const Node& nd = nodes_[L.node];
+        Arc reach{c, lmin, static_cast<double>(L.sigma) * nd.ein, nd.turn, 1};
+        to_goal = reach.distance(goal_);
+    }
+    return L.g + lmin + std::max(0.0, to_goal - rb);
+}
+
+// Offers candidate `pos` of band `b` of settled label `id` (as an unchecked label) and puts the
+// cursor back for the next one: the heap holds one entry per cursor, not one per candidate.
+void Search::offer(int32_t id, int b, int32_t pos) {
+    const std::vector<Cand>& cands = band(labels_[id].node, labels_[id].sigma, b);
+    if (pos == 0 && b + 1 < bands_) {
+        // The next band waits behind its own bound, whatever this band's cursor does.
+        const Label& L = labels_[id];
+        heap_.push({std::max(band_bound(L, b + 1), L.g), L.g, id, b + 1, -1});
+    }
+    if (pos < static_cast<int32_t>(cands.size())) {
+        push(id, cands[pos]);
+        const Label& L = labels_[id];
+        if (pos + 1 < static_cast<int32_t>(cands.size()))
+            heap_.push({L.g + cands[pos + 1].key, L.g, id, b, pos + 1});
+    }
+}
+
+void Search::push(int32_t id, const Cand& k) {
+    const Label& L = labels_[id];
+    double th = sweep(L, k.d);
+    if (th < 0) return;
+    if (closed_.count(edge_key(L.node, L.sigma, k.to, k.sigma))) return;
+    double g = L.g + rho(L.node) * th + k.len;
+    V2 r = goal_ - k.arr;
+    Label nl{k.to, k.sigma, k.d, k.arr, k.dep, g, th, id};
+    labels_.push_back(nl);
+    heap_.push({g + std::sqrt(dot(r, r)), g, static_cast<int32_t>(labels_.size() - 1), -1, 0});
+    ++pushes_;
+}
+
+void Search::expand(int32_t id) {
+    ++expansions_;
+    const Label L = labels_[id];
+    // Straight to the goal.
+    Cand k;
+    k.to = n_ + 1;
+    k.sigma = 0;
+    bool ok = tangent(centre(L.node), L.sigma * rho(L.node), goal_, 0.0, k.d, k.dep, k.arr, k.len);
+    if (!ok && L.node < n_ && rho(L.node) > 0) {
+        // A goal touching this circle: reached along the arc.
+        V2 r = goal_ - centre(L.node);
+        double n = norm(r);
+        if (n > 0 && n <= rho(L.node) * (1 + 1e-9) + m_.tol()) {
+            V2 u{r.x / n, r.y / n};
+            k.d = static_cast<double>(L.sigma) * left(u);
+            k.dep = k.arr = goal_;
+            k.len = 0.0;
+            ok = true;
+        }
+    }
+    if (ok && in_cone(L.node, L.sigma, k.d) && m_.in_workspace(k.dep)) push(id, k);
+    // On round the same circle, the same way (a taut path never turns against an obstacle).
+    offer(id, 0, 0);
+}
+
+bool Search::valid(const Label& L) {
+    const Label& P = labels_[L.parent];
+    uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
+    auto hit = segment_ok_.find(key);
+    bool ok;
+    if (hit != segment_ok_.end()) {
+        ok = hit->second;
+    } else {
+        double thr = m_.need();
+        if (P.node == n_) thr = std::min(thr, thr_start_);
+        if (L.node == n_ + 1) thr = std::min(thr, thr_goal_);
+        ok = m_.segment_free(L.from, L.p, thr, scratch_);
+        segment_ok_[key] = ok;
+    }
+    if (!ok) return false;
+    double r = rho(P.node);
+    if (r > 0 && L.theta > 0) {
+        V2 c = centre(P.node);
+        Arc arc{c, r, (1.0 / r) * (P.p - c), L.theta, P.sigma};
+        if (!m_.arc_free(arc, scratch_)) return false;
+    }
+    return true;
+}
+
+bool Search::dominated(const Label& L) {
+    if (L.node >= n_) return false;
+    std::vector<int32_t>& here = at_[2 * static_cast<uint64_t>(L.node) + (L.sigma > 0)];
+    double r = rho(L.node);
+    for (size_t k = 0; k < here.size() && k < 8; ++k) {
+        const Label& O = labels_[here[k]];
+        double th = sweep(O, L.d_in);
+        if (th < 0 || O.g + r * th > L.g + 1e-12 * (1 + L.g)) continue;
+        if (r > 0 && th > 0) {
+            V2 c = centre(L.node);
+            Arc arc{c, r, (1.0 / r) * (O.p - c), th, O.sigma};
+            if (!m_.arc_free(arc, scratch_)) continue;
+        }
+        return true;
+    }
+    return false;
+}
+
+PathResult Search::run() {
+    PathResult out;
+    if (!m_.in_workspace(start_) || !m_.in_workspace(goal_)) {
+        out.status = PathStatus::outside_workspace;
+        return out;
+    }
+    labels_.push_back({n_, 0, {0, 0}, start_, start_, 0.0, 0.0, -1});
+    expand(0);
+    int32_t found = -1;
+    while (!heap_.empty()) {
+        tick();
+        Entry e = heap_.top();
+        heap_.pop();
+#ifdef DETOUR_TRACE
+        fprintf(stderr, "pop f=%.4f g=%.4f label=%d band=%d pos=%d node=%d sig=%d\n", e.f, e.g, e.label, e.band, e.pos,
+                labels_[e.label].node, labels_[e.label].sigma);
+#endif
+        if (e.band >= 0) {
+            offer(e.label, e.band, std::max(e.pos, 0));
+            continue;
+        }
+        const Label L = labels_[e.label];
+        const Label& P = labels_[L.parent];
+        uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
+        if (closed_.count(key)) continue;
+        if (!valid(L)) continue;
+        closed_[key] = e.label;
+        if (L.node == n_ + 1) {
+            found = e.label;
+            break;
+        }
+        if (dominated(L)) continue;
+        at_[2 * static_cast<uint64_t>(L.node) + (L.sigma > 0)].push_back(e.label);
+        expand(e.label);
+    }
+    out.expansions = expansions_;
+    out.pushes = pushes_;
+    out.checks = scratch_.checks;
+    if (found < 0) return out;
+    // The chain of labels, then the polyline: tangent points, arcs circumscribed.
+    std::vector<int32_t> chain;
+    for (int32_t v = found; v >= 0; v = labels_[v].parent) chain.push_back(v);
+    std::reverse(chain.begin(), chain.end());
+    out.points.push_back(start_);
+    out.length = labels_[found].g;
+    std::vector<V2> arc_pts;
+    for (size_t k = 1; k < chain.size(); ++k) {
+        const Label& L = labels_[chain[k]];
+        const Label& P = labels_[L.parent];
+        double r = rho(P.node);
+        if (r > 0 && L.theta > 0) {
+            V2 c = centre(P.node);
+            Arc arc{c, r, (1.0 / r) * (P.p - c), L.theta, P.sigma};
+            // The circumscribed polyline bulges outwards by r (1 / cos(step / 2) - 1): where that
+            // would touch a neighbour, take finer steps.
+            double step = kArcStep;
+            for (int tries = 0; tries < 12; ++tries) {
+                arc_pts.clear();
+                circumscribe(arc, step, arc_pts);
+                bool ok = true;
+                for (size_t q = 0; ok && q + 1 < arc_pts.size(); ++q)
+                    ok = m_.segment_free(arc_pts[q], arc_pts[q + 1], m_.need(), scratch_);
+                if (ok) break;
+                step *= 0.5;
+            }
+            arc_pts.back() = L.from;  // exactly where the tested segment leaves
+            out.points.insert(out.points.end(), arc_pts.begin() + 1, arc_pts.end());
+        }
+        out.points.push_back(L.p);
+    }
+    // Drop repeated points (tangent point = departure point when nothing was swept).
+    std::vector<V2> clean;
+    for (V2 p : out.points)
+        if (clean.empty() || clean.back().x != p.x || clean.back().y != p.y) clean.push_back(p);
+    out.points.swap(clean);
+    out.status = PathStatus::found;
+    return out;
+}
+
+}  // namespace
+
+PathResult shortest_path(const StaticMap& m, V2 start, V2 goal, Deadline& deadline) {
+    Search search(m, start, goal, deadline);
+    try {
+        return search.run();
+    } catch (const Expired&) {
+        PathResult out;
+        out.status = PathStatus::expired;
+        return out;
+    }
+}
+
+}  // namespace detour

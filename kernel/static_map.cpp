@@ -1,0 +1,331 @@
+#include "static_map.hpp"
+
+#include <chrono>
+#include <limits>
+
+#include "arcs.hpp"
+
+namespace detour {
+
+namespace {
+
+double now_seconds() {
+    using clock = std::chrono::steady_clock;
+    return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
+}
+
+struct Box {
+    double x0, y0, x1, y1;
+};
+
+// A grid over `bounds` with about `per_cell` boxes a cell, holding box k in every cell it overlaps.
+Grid build_grid(const std::vector<Box>& boxes, Box bounds, double min_cell, Deadline& deadline) {
+    Grid g;
+    double w = std::max(bounds.x1 - bounds.x0, 1e-9), h = std::max(bounds.y1 - bounds.y0, 1e-9);
+    size_t n = std::max<size_t>(boxes.size(), 1);
+    double cell = std::max(std::sqrt(w * h / static_cast<double>(n)) * 1.5, min_cell);
+    // Never more than a few cells per box (and a sane total) whatever the shapes' sizes.
+    double max_cells = std::min(4.0 * static_cast<double>(n) + 64.0, 4.0e6);
+    while ((w / cell + 1) * (h / cell + 1) > max_cells) cell *= 1.5;
+    g.x0 = bounds.x0, g.y0 = bounds.y0, g.cell = cell;
+    g.nx = std::max(1, static_cast<int>(std::ceil(w / cell)));
+    g.ny = std::max(1, static_cast<int>(std::ceil(h / cell)));
+    std::vector<int32_t> count(static_cast<size_t>(g.nx) * g.ny + 1, 0);
+    for (const Box& b : boxes) {
+        for (int j = g.cy(b.y0); j <= g.cy(b.y1); ++j)
+            for (int i = g.cx(b.x0); i <= g.cx(b.x1); ++i) ++count[j * g.nx + i];
+        if (deadline.expired()) throw Expired{};
+    }
+    g.start.assign(count.size(), 0);
+    for (size_t k = 0; k + 1 < count.size(); ++k) g.start[k + 1] = g.start[k] + count[k];
+    g.items.resize(g.start.back());
+    std::vector<int32_t> fill(g.start.begin(), g.start.end() - 1);
+    for (size_t k = 0; k < boxes.size(); ++k) {
+        const Box& b = boxes[k];
+        for (int j = g.cy(b.y0); j <= g.cy(b.y1); ++j)
+            for (int i = g.cx(b.x0); i <= g.cx(b.x1); ++i) g.items[fill[j * g.nx + i]++] = static_cast<int32_t>(k);
+        if (deadline.expired()) throw Expired{};
+    }
+    return g;
+}
+
+// Visits the cells segment a b passes through (Amanatides & Woo); stops when fn returns false.
+template <class F>
+bool walk_cells(const Grid& g, V2 a, V2 b, F&& fn) {
+    int i = g.cx(a.x), j = g.cy(a.y);
+    int ie = g.cx(b.x), je = g.cy(b.y);
+    V2 d = b - a;
+    int si = d.x > 0 ? 1 : (d.x < 0 ? -1 : 0), sj = d.y > 0 ? 1 : (d.y < 0 ? -1 : 0);
+    const double inf = std::numeric_limits<double>::infinity();
+    double tdx = si ? g.cell / std::fabs(d.x) : inf, tdy = sj ? g.cell / std::fabs(d.y) : inf;
+    double nxb = g.x0 + (i + (si > 0 ? 1 : 0)) * g.cell, nyb = g.y0 + (j + (sj > 0 ? 1 : 0)) * g.cell;
+    double tx = si ? (nxb - a.x) / d.x : inf, ty = sj ? (nyb - a.y) / d.y : inf;
+    int guard = g.nx + g.ny + 4;
+    while (true) {
+        if (!fn(i, j)) return false;
+        if ((i == ie && j == je) || --guard < 0) return true;
+        if (tx < ty) {
+            i += si, tx += tdx;
+        } else {
+            j += sj, ty += tdy;
+        }
+        if (i < 0 || j < 0 || i >= g.nx || j >= g.ny) return true;
+    }
+}
+
+}  // namespace
+
+Deadline::Deadline(double seconds)
+    : limited_(std::isfinite(seconds)), end_(limited_ ? now_seconds() + seconds : 0.0) {}
+
+bool Deadline::expired() {
+    if (!limited_) return false;
+    if (hit_) return true;
+    if ((++count_ & 63) == 0 && now_seconds() > end_) hit_ = true;
+    return hit_;
+}
+
+StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
+                     const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
+                     const double workspace[4], Deadline& deadline)
+    : vertices_(vertices), offsets_(offsets), discs_(discs), safety_(safety), tol_(tol),
+      point_mode_(safety <= tol), has_workspace_(has_workspace) {
+    for (int k = 0; k < 4; ++k) ws_[k] = has_workspace ? workspace[k] : 0.0;
+    const double s = point_mode_ ? 0.0 : safety_;
+    size_t n_poly = offsets_.empty() ? 0 : offsets_.size() - 1;
+    for (size_t p = 0; p < n_poly; ++p) {
+        int32_t a = offsets_[p], b = offsets_[p + 1];
+        for (int32_t k = a; k < b; ++k)
+            edges_.push_back({vertices_[k], vertices_[k + 1 < b ? k + 1 : a], static_cast<int32_t>(p)});
+    }
+    // Features on a grid, each over its bounds grown by what it can forbid.
+    const double grow = s + 4 * tol_ + 1e-12;
+    std::vector<Box> boxes;
+    boxes.reserve(edges_.size() + discs_.size());
+    Box all{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+            -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    auto add = [&](Box b) {
+        boxes.push_back(b);
+        all = {std::min(all.x0, b.x0), std::min(all.y0, b.y0), std::max(all.x1, b.x1), std::max(all.y1, b.y1)};
+    };
+    for (const Edge& e : edges_)
+        add({std::min(e.a.x, e.b.x) - grow, std::min(e.a.y, e.b.y) - grow, std::max(e.a.x, e.b.x) + grow,
+             std::max(e.a.y, e.b.y) + grow});
+    for (const Disc& d : discs_) add({d.c.x - d.r - grow, d.c.y - d.r - grow, d.c.x + d.r + grow, d.c.y + d.r + grow});
+    if (boxes.empty()) all = {-1, -1, 1, 1};
+    if (has_workspace_)
+        all = {std::min(all.x0, ws_[0]), std::min(all.y0, ws_[1]), std::max(all.x1, ws_[2]), std::max(all.y1, ws_[3])};
+    grid_ = build_grid(boxes, all, 1e-9 + 2 * grow, deadline);
+    // Shapes by their own bounds, for "is this point inside an obstacle" far from its edges.
+    std::vector<Box> shape_boxes;
+    for (size_t p = 0; p < n_poly; ++p) {
+        Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+              -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+        for (int32_t k = offsets_[p]; k < offsets_[p + 1]; ++k)
+            b = {std::min(b.x0, vertices_[k].x), std::min(b.y0, vertices_[k].y), std::max(b.x1, vertices_[k].x),
+                 std::max(b.y1, vertices_[k].y)};
+        shape_boxes.push_back(b);
+    }
+    for (const Disc& d : discs_) shape_boxes.push_back({d.c.x - d.r, d.c.y - d.r, d.c.x + d.r, d.c.y + d.r});
+    shape_grid_ = build_grid(shape_boxes, all, 1e-9, deadline);
+
+    // Nodes: convex corners (radius s) and circle obstacles (radius r + s), unless buried inside
+    // another obstacle or wholly outside the workspace.
+    auto buried = [&](V2 c, int32_t own_polygon, int32_t own_disc) {
+        int32_t own = own_polygon >= 0 ? own_polygon : static_cast<int32_t>(n_poly) + own_disc;
+        return inside_shape(c, own);
+    };
+    auto outside = [&](V2 c, double r) {
+        return has_workspace_ && (c.x + r < ws_[0] - tol_ || c.x - r > ws_[2] + tol_ || c.y + r < ws_[1] - tol_ ||
+                                  c.y - r > ws_[3] + tol_);
+    };
+    std::vector<Box> node_boxes;
+    for (size_t p = 0; p < n_poly; ++p) {
+        int32_t a = offsets_[p], b = offsets_[p + 1], m = b - a;
+        for (int32_t k = 0; k < m; ++k) {
+            V2 prev = vertices_[a + (k + m - 1) % m], v = vertices_[a + k], next = vertices_[a + (k + 1) % m];
+            V2 ein = unit(v - prev), eout = unit(next - v);
+            double c = cross(ein, eout);
+            if (!(c > 1e-12)) continue;  // reflex or straight: never a bend
+            if (outside(v, s) || buried(v, static_cast<int32_t>(p), -1)) continue;
+            nodes_.push_back({v, s, ein, eout, std::atan2(c, dot(ein, eout)), false});
+            if (deadline.expired()) throw Expired{};
+        }
+    }
+    for (size_t k = 0; k < discs_.size(); ++k) {
+        const Disc& d = discs_[k];
+        if (outside(d.c, d.r + s) || buried(d.c, -1, static_cast<int32_t>(k))) continue;
+        nodes_.push_back({d.c, d.r + s, {1, 0}, {1, 0}, kTwoPi, true});
+    }
+    Box nb{all};
+    for (const Node& nd : nodes_) {
+        node_boxes.push_back({nd.c.x, nd.c.y, nd.c.x, nd.c.y});
+        max_rho_ = std::max(max_rho_, nd.rho);
+        nb = {std::min(nb.x0, nd.c.x), std::min(nb.y0, nd.c.y), std::max(nb.x1, nd.c.x), std::max(nb.y1, nd.c.y)};
+    }
+    node_grid_ = build_grid(node_boxes, nb, 1e-9, deadline);
+}
+
+bool StaticMap::in_workspace(V2 p) const {
+    return !has_workspace_ ||
+           (p.x >= ws_[0] - tol_ && p.x <= ws_[2] + tol_ && p.y >= ws_[1] - tol_ && p.y <= ws_[3] + tol_);
+}
+
+bool StaticMap::inside_shape(V2 p, int32_t except) const {
+    const int32_t n_poly = static_cast<int32_t>(offsets_.empty() ? 0 : offsets_.size() - 1);
+    int i = shape_grid_.cx(p.x), j = shape_grid_.cy(p.y);
+    for (const int32_t* k = shape_grid_.begin(i, j); k != shape_grid_.end(i, j); ++k) {
+        if (*k == except) continue;
+        if (*k >= n_poly) {
+            const Disc& d = discs_[*k - n_poly];
+            if (norm(p - d.c) < d.r - tol_) return true;
+        } else if (strictly_inside_polygon(*k, p)) {
+            return true;
+        }
+    }
+    return false;
+}
+
+bool StaticMap::strictly_inside_polygon(int32_t p, V2 q) const {
+    int32_t a = offsets_[p], b = offsets_[p + 1];
+    bool in = false;
+    double near = std::numeric_limits<double>::infinity();
+    for (int32_t k = a; k < b; ++k) {
+        V2 u = vertices_[k], v = vertices_[k + 1 < b ? k + 1 : a];
+        if ((u.y > q.y) != (v.y > q.y)) {
+            double x = u.x + (q.y - u.y) * (v.x - u.x) / (v.y - u.y);
+            if (x > q.x) in = !in;
+        }
+        near = std::min(near, point_segment_distance(q, u, v));
+    }
+    return in && near > tol_;
+}
+
+// Point robot: does segment a b pass through polygon p's interior? It does when it properly
+// crosses an edge, or when a piece of it between two boundary contacts lies strictly inside.
+bool StaticMap::polygon_interior_hit(int32_t p, V2 a, V2 b) const {
+    int32_t lo = offsets_[p], hi = offsets_[p + 1];
+    double len = norm(b - a);
+    double tl = tol_ * std::max(len, 1e-300);
+    double cuts[64];
+    int n_cuts = 0;
+    std::vector<double> more;
+    auto cut = [&](double t) {
+        if (n_cuts < 64)
+            cuts[n_cuts++] = t;
+        else
+            more.push_back(t);
+    };
+    cut(0.0), cut(1.0);
+    for (int32_t k = lo; k < hi; ++k) {
+        V2 u = vertices_[k], v = vertices_[k + 1 < hi ? k + 1 : lo];
+        double el = norm(v - u);
+        double d1 = cross(b - a, u - a), d2 = cross(b - a, v - a);
+        double d3 = cross(v - u, a - u), d4 = cross(v - u, b - u);
+        double te = tol_ * std::max(el, 1e-300);
+        if (((d1 > tl && d2 < -tl) || (d1 < -tl && d2 > tl)) && ((d3 > te && d4 < -te) || (d3 < -te && d4 > te)))
+            return true;
+        if (point_segment_distance(u, a, b) <= tol_) cut(closest_parameter(u, a, b));
+    }
+    if (!more.empty()) {
+        more.insert(more.end(), cuts, cuts + n_cuts);
+        std::sort(more.begin(), more.end());
+        for (size_t k = 0; k + 1 < more.size(); ++k)
+            if (more[k + 1] - more[k] > 1e-12 && strictly_inside_polygon(p, a + (0.5 * (more[k] + more[k + 1])) * (b - a)))
+                return true;
+        return false;
+    }
+    std::sort(cuts, cuts + n_cuts);
+    for (int k = 0; k + 1 < n_cuts; ++k)
+        if (cuts[k + 1] - cuts[k] > 1e-12 && strictly_inside_polygon(p, a + (0.5 * (cuts[k] + cuts[k + 1])) * (b - a)))
+            return true;
+    return false;
+}
+
+bool StaticMap::feature_blocks(int32_t f, V2 a, V2 b, double thr, Scratch& scratch) const {
+    if (static_cast<size_t>(f) >= edges_.size()) {
+        const Disc& d = discs_[f - edges_.size()];
+        double limit = point_mode_ ? d.r - tol_ : d.r + thr;
+        return point_segment_distance(d.c, a, b) < limit;
+    }
+    const Edge& e = edges_[f];
+    if (!point_mode_) return segment_segment_distance(a, b, e.a, e.b) < thr;
+    if (segment_segment_distance(a, b, e.a, e.b) > tol_) return false;
+    uint32_t& mark = scratch.seen[feature_count() + e.polygon];
+    if (mark == scratch.stamp) return false;
+    mark = scratch.stamp;
+    return polygon_interior_hit(e.polygon, a, b);
+}
+
+bool StaticMap::segment_free(V2 a, V2 b, double thr, Scratch& scratch) const {
+    ++scratch.checks;
+    if (!in_workspace(a) || !in_workspace(b)) return false;
+    scratch.begin(feature_count() + offsets_.size());
+    const size_t n_feat = feature_count();
+    return walk_cells(grid_, a, b, [&](int i, int j) {
+        for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
+            if (scratch.seen[*f] == scratch.stamp) continue;
+            scratch.seen[*f] = scratch.stamp;
+            if (static_cast<size_t>(*f) < n_feat && feature_blocks(*f, a, b, thr, scratch)) return false;
+        }
+        return true;
+    });
+}
+
+bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
+    if (arc.sweep <= 0 || arc.r <= 0) return true;
+    if (point_mode_) {  // a circle obstacle's boundary: test the polyline that will be emitted
+        std::vector<V2> pts;
+        circumscribe(arc, kArcStep, pts);
+        for (size_t k = 0; k + 1 < pts.size(); ++k)
+            if (!segment_free(pts[k], pts[k + 1], 0.0, scratch)) return false;
+        return true;
+    }
+    double x0, y0, x1, y1;
+    arc.bounds(x0, y0, x1, y1);
+    if (has_workspace_ && (x0 < ws_[0] - tol_ || x1 > ws_[2] + tol_ || y0 < ws_[1] - tol_ || y1 > ws_[3] + tol_))
+        return false;
+    scratch.begin(feature_count() + offsets_.size());
+    const double thr = need();
+    for (int j = grid_.cy(y0); j <= grid_.cy(y1); ++j)
+        for (int i = grid_.cx(x0); i <= grid_.cx(x1); ++i)
+            for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
+                if (scratch.seen[*f] == scratch.stamp) continue;
+                scratch.seen[*f] = scratch.stamp;
+                if (static_cast<size_t>(*f) >= edges_.size()) {
+                    const Disc& d = discs_[*f - edges_.size()];
+                    if (arc.distance(d.c) < d.r + thr) return false;
+                } else {
+                    const Edge& e = edges_[*f];
+                    if (arc.distance(e.a, e.b) < thr) return false;
+                }
+            }
+    return true;
+}
+
+double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {
+    scratch.begin(feature_count() + offsets_.size());
+    double best = cap;
+    for (int j = grid_.cy(p.y - cap); j <= grid_.cy(p.y + cap); ++j)
+        for (int i = grid_.cx(p.x - cap); i <= grid_.cx(p.x + cap); ++i)
+            for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
+                if (scratch.seen[*f] == scratch.stamp) continue;
+                scratch.seen[*f] = scratch.stamp;
+                if (static_cast<size_t>(*f) >= edges_.size()) {
+                    const Disc& d = discs_[*f - edges_.size()];
+                    best = std::min(best, std::max(norm(p - d.c) - d.r, 0.0));
+                } else {
+                    const Edge& e = edges_[*f];
+                    best = std::min(best, point_segment_distance(p, e.a, e.b));
+                }
+            }
+    return inside_shape(p, -1) ? 0.0 : best;
+}
+
+bool StaticMap::point_free(V2 p, Scratch& scratch) const {
+    if (!in_workspace(p)) return false;
+    if (point_mode_) return !inside_shape(p, -1);
+    return clearance(p, safety_, scratch) >= need();
+}
+
+}  // namespace detour

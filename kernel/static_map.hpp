@@ -1,0 +1,154 @@
+// The prepared static map: obstacle features on a uniform grid, and the circles a shortest path
+// can wrap ("nodes").
+//
+// The robot's centre must keep s = radius + clearance from every obstacle. The forbidden region
+// of an obstacle P is {x : dist(x, P) < s} (its Minkowski sum with the safety disc), so a segment
+// or an arc is free exactly when its distance to every obstacle is at least s; no envelope is
+// built. Its boundary is straight offset edges and circular arcs of radius s around the convex
+// corners (radius r + s around a circle obstacle): a shortest path bends only along those arcs,
+// so the nodes are the corner circles and the obstacle circles, and the path's pieces are
+// segments tangent to two of them and arcs along one.
+//
+// With s at or below the tolerance the robot is a point: the forbidden region is the obstacles'
+// interiors, so a segment may run along an edge or touch a corner and is blocked only when it
+// passes through an interior; the corner circles have radius 0.
+//
+// Immutable once built: queries keep their scratch (seen-stamps, caches) in their own objects,
+// so any number of threads may query one map.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "geometry.hpp"
+
+namespace detour {
+
+struct Edge {
+    V2 a, b;
+    int32_t polygon;
+};
+
+struct Disc {
+    V2 c;
+    double r;
+};
+
+// A circle a path may wrap: centre, radius (s, r + s, or 0 for a point robot's corner) and the
+// directions along which a path may pass it tangentially. A corner's path direction, times the
+// wrap sign, lies in the cone from `ein` to `eout` (the polygon's edge directions there, whose
+// outward normals bound the arc); a circle obstacle's is unconstrained (`full`).
+struct Node {
+    V2 c;
+    double rho;
+    V2 ein, eout;
+    double turn;  // the cone's width, radians (2 pi when full)
+    bool full;
+};
+
+// A uniform grid over the map's bounds; cell (i, j) holds the ids inserted over it (CSR).
+struct Grid {
+    double x0 = 0, y0 = 0, cell = 1;
+    int nx = 1, ny = 1;
+    std::vector<int32_t> start;  // nx * ny + 1
+    std::vector<int32_t> items;
+
+    // Cell column (row) of x (y), clamped to the grid; 0 for NaN.
+    int cx(double x) const { return clamp_cell((x - x0) / cell, nx); }
+    int cy(double y) const { return clamp_cell((y - y0) / cell, ny); }
+    static int clamp_cell(double v, int n) {
+        v = std::floor(v);
+        if (!(v >= 0)) return 0;
+        return v >= n - 1 ? n - 1 : static_cast<int>(v);
+    }
+    const int32_t* begin(int i, int j) const { return items.data() + start[j * nx + i]; }
+    const int32_t* end(int i, int j) const { return items.data() + start[j * nx + i + 1]; }
+};
+
+// A deadline, checked cheaply: the clock is read every `stride` calls.
+class Deadline {
+  public:
+    explicit Deadline(double seconds);
+    bool expired();  // true once the deadline has passed (sticky)
+    bool limited() const { return limited_; }
+
+  private:
+    bool limited_;
+    bool hit_ = false;
+    int count_ = 0;
+    double end_;
+};
+
+struct Expired {};  // thrown inside the kernel when a Deadline expires; never crosses the binding
+
+// Per-query scratch of the segment tests (dedupes features met in several cells).
+struct Scratch {
+    std::vector<uint32_t> seen;
+    uint32_t stamp = 0;
+    uint64_t checks = 0;
+    void begin(size_t n) {
+        if (seen.size() < n) seen.assign(n, 0);
+        if (++stamp == 0) {
+            std::fill(seen.begin(), seen.end(), 0);
+            stamp = 1;
+        }
+    }
+};
+
+class StaticMap {
+  public:
+    // polygons: vertices (counter-clockwise, not closed) concatenated, polygon p owning
+    // [offsets[p], offsets[p + 1]); discs: centre and radius; workspace: min_x, min_y, max_x,
+    // max_y, or none. Throws Expired when `deadline` passes.
+    StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
+              const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
+              const double workspace[4], Deadline& deadline);
+
+    // Is segment a b free? `thr` is the clearance it must keep (the map's `need()` for ordinary
+    // segments; less for one that leaves a start touching an obstacle).
+    bool segment_free(V2 a, V2 b, double thr, Scratch& scratch) const;
+    // Is the arc free (clearance `need()` from every obstacle, inside the workspace)?
+    bool arc_free(const Arc& arc, Scratch& scratch) const;
+    // Is p outside every forbidden region (touching allowed) and inside the workspace?
+    bool point_free(V2 p, Scratch& scratch) const;
+    // Distance from p to the nearest obstacle, capped at `cap`.
+    double clearance(V2 p, double cap, Scratch& scratch) const;
+    bool in_workspace(V2 p) const;
+
+    double need() const { return point_mode_ ? 0.0 : safety_ - tol_; }
+    bool point_mode() const { return point_mode_; }
+    double safety() const { return safety_; }
+    double tol() const { return tol_; }
+    double max_rho() const { return max_rho_; }
+    size_t feature_count() const { return edges_.size() + discs_.size(); }
+    const std::vector<Node>& nodes() const { return nodes_; }
+    const Grid& node_grid() const { return node_grid_; }
+    const std::vector<Edge>& edges() const { return edges_; }
+    const std::vector<Disc>& discs() const { return discs_; }
+    const std::vector<int32_t>& offsets() const { return offsets_; }
+    const std::vector<V2>& vertices() const { return vertices_; }
+
+  private:
+    bool feature_blocks(int32_t f, V2 a, V2 b, double thr, Scratch& scratch) const;
+    bool polygon_interior_hit(int32_t p, V2 a, V2 b) const;
+    bool strictly_inside_polygon(int32_t p, V2 q) const;
+    // Is p strictly inside some obstacle (shape `except` aside: polygons, then discs)?
+    bool inside_shape(V2 p, int32_t except) const;
+
+    std::vector<V2> vertices_;
+    std::vector<int32_t> offsets_;
+    std::vector<Edge> edges_;
+    std::vector<Disc> discs_;
+    std::vector<Node> nodes_;
+    Grid grid_;       // features: edge ids, then disc ids offset by edges_.size()
+    Grid node_grid_;  // node ids by centre
+    Grid shape_grid_; // polygon ids, then disc ids offset by the polygon count, by their bounds
+    double safety_, tol_, max_rho_ = 0;
+    bool point_mode_;
+    bool has_workspace_;
+    double ws_[4];
+};
+
+}  // namespace detour
