@@ -23,6 +23,7 @@ from fastapi import FastAPI, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.openapi.models import Example
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import planner
@@ -153,12 +154,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The Detour HTTP service for ``settings`` (default: :func:`service.settings.get_settings`)."""
     settings = settings or get_settings()
     metrics = Metrics()
-    app = FastAPI(
+    # /docs (Swagger UI) and /redoc with their scripts and styles served from the fastapi-offline
+    # package under /static-offline-docs: no CDN, so the docs render where only the service is reachable.
+    app = FastAPIOffline(
         title="Detour",
         version=_version(),
         summary="Path planning for disc robots among static and moving obstacles",
         lifespan=_lifespan,
-        redoc_url=None,
     )
     app.state.detour = ServiceState(settings=settings, metrics=metrics)
     app.include_router(build_router(load_examples(settings.examples_dir)))
