@@ -16,6 +16,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from schemas.plan import ErrorDocument
+from service.viewer import SVG_MEDIA_TYPE
 from tests.scenarios import EXAMPLES, SCENARIO_NAMES, load_document
 
 from .helpers import PLANNING_HEADERS, error_body
@@ -204,12 +205,27 @@ def test_openapi_documents_the_picture_and_the_examples(viewer_client: TestClien
 
 
 def test_every_example_renders(viewer_client: TestClient) -> None:
-    """Each bundled scenario, as the viewer's SVG button posts it, is a picture or an API error."""
+    """Each bundled scenario, as the viewer's SVG button posts it, is what ``/v1/plan`` says: a
+    picture (of the plan, or of why there is none) where it plans, the same error where it fails."""
+    pictures = 0
     for name in SCENARIO_NAMES:
         if name.startswith("scale-"):
             continue
-        response = viewer_client.post("/v1/plan.svg", json={**load_document(name), "planner": DIRECTION})
-        if response.status_code == 200:
-            ET.fromstring(response.text)
+        body = {**load_document(name), "planner": DIRECTION}
+        expected = viewer_client.post("/v1/plan", json=body)
+        response = viewer_client.post("/v1/plan.svg", json=body)
+        assert expected.status_code < 500, (name, expected.json())
+        assert response.status_code == expected.status_code, name
+        if expected.status_code == 200:
+            assert response.headers["content-type"] == SVG_MEDIA_TYPE, name
+            assert response.headers["x-detour-status"] == expected.json()["status"], name
+            root = ET.fromstring(response.text)
+            ids = sorted(o["id"] for o in body["obstacles"])
+            assert sorted(obstacle_ids(response.text)) == ids, name
+            if expected.json()["status"] == "ok":
+                assert [e for e in root.iter() if e.get("id") == "path"], name
+            pictures += 1
         else:
-            ErrorDocument.model_validate(response.json())
+            assert response.json() == expected.json(), name
+    # Every bundled scenario but the two with a blocked start or goal is drawn.
+    assert pictures == len([n for n in SCENARIO_NAMES if not n.startswith("scale-")]) - 2
