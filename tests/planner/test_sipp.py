@@ -1,0 +1,131 @@
+"""The safe-interval search on its own (:func:`planner.sipp.safe_interval_search`), not only as the
+refinement step inside :func:`planner.plan`.
+
+Inputs are built with public functions only: :func:`planner.prepare` for the static map,
+:func:`planner.regions.moving_envelopes` for the movers. Every timed path it returns goes through
+the independent verifier.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import planner
+from planner.geometry import tolerance
+from planner.regions import moving_envelopes
+from planner.sipp import MAX_EXPANSIONS, safe_interval_search, side_step_points
+from planner.timing import tune_velocity
+from planner.verify import verify
+from tests.scenarios import load_environment
+
+ENVELOPE = "exact"
+
+
+def search(
+    env: planner.Environment, *, budget: planner.Budget | None = None, upper: float = np.inf
+) -> tuple[np.ndarray, tuple[planner.Wait, ...], dict[str, int]]:
+    """The search as :func:`planner.sipp.plan_timed` calls it, side-step points included."""
+    static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
+    movers = moving_envelopes(env, ENVELOPE)
+    tol = tolerance(env.extent)
+    path = static_path(env)
+    extra = side_step_points(path, movers, 10 * tol)
+    return safe_interval_search(
+        env, static_map, movers, extra, budget or planner.Budget(30.0), tol, upper=upper
+    )
+
+
+def static_path(env: planner.Environment) -> np.ndarray:
+    """The shortest path ignoring the moving obstacles."""
+    static = dataclasses.replace(env, obstacles=env.static_obstacles)
+    return planner.plan(static, envelope=ENVELOPE, time_budget=None).waypoints[:, :2].copy()
+
+
+def assert_verified(env: planner.Environment, rows: np.ndarray) -> None:
+    report = verify(env, rows)
+    assert report.ok, [v.message for v in report.violations]
+    assert np.allclose(rows[0], [*env.start, 0.0])
+    assert np.allclose(rows[-1, :2], env.goal)
+    assert (np.diff(rows[:, 2]) >= 0).all()
+
+
+def test_without_moving_obstacles_it_is_the_static_shortest_path() -> None:
+    env = load_environment("paper-static")
+    rows, waits, stats = search(env)
+    assert_verified(env, rows)
+    assert waits == ()
+    length = float(np.hypot(*np.diff(static_path(env), axis=0).T).sum())
+    assert rows[-1, 2] == pytest.approx(length / env.robot.speed, rel=1e-9)
+    assert stats["expansions"] >= 1 and stats["graph_vertices"] >= 2
+
+
+@pytest.mark.parametrize("name", ["paper-dynamic", "paper-partial", "edge-head-on", "edge-moving-parks"])
+def test_never_later_than_velocity_tuning_and_never_earlier_than_the_lower_bound(name: str) -> None:
+    env = load_environment(name)
+    rows, waits, _ = search(env)
+    assert_verified(env, rows)
+    path = static_path(env)
+    lower = float(np.hypot(*np.diff(path, axis=0).T).sum()) / env.robot.speed
+    assert rows[-1, 2] >= lower - 1e-9
+    try:
+        movers = moving_envelopes(env, ENVELOPE)
+        tuned, _ = tune_velocity(path, movers, env.robot.speed, tolerance(env.extent))
+    except planner.NoPath:
+        return
+    # Velocity tuning's plan bends where the static path bends, which the search's graph holds.
+    assert rows[-1, 2] <= tuned[-1, 2] + 1e-6
+    moving_ids = {o.id for o in env.moving_obstacles}
+    assert {w.obstacle_id for w in waits} <= moving_ids | {None}
+
+
+def test_it_goes_round_an_obstacle_that_parks_on_the_static_path() -> None:
+    """The cart stops on the straight line for good: no timing of that line reaches the goal, so
+    the search must leave it (a side-step vertex) and arrive in finite time."""
+    env = load_environment("edge-moving-parks")
+    path = static_path(env)
+    assert len(path) == 2  # the static shortest path is the straight line
+    movers = moving_envelopes(env, ENVELOPE)
+    with pytest.raises(planner.NoPath):
+        tune_velocity(path, movers, env.robot.speed, tolerance(env.extent))
+    rows, _, _ = search(env)
+    assert_verified(env, rows)
+    assert np.isfinite(rows[-1, 2])
+    assert len(rows) > 2 and np.abs(rows[:, 1] - env.start[1]).max() > 0.5  # it left the line
+
+
+def test_a_plan_in_hand_prunes_everything_not_better() -> None:
+    env = load_environment("paper-dynamic")
+    rows, _, _ = search(env)
+    best = float(rows[-1, 2])
+    again, _, _ = search(env, upper=best + 1e-6)
+    assert again[-1, 2] == pytest.approx(best, abs=1e-9)
+    with pytest.raises(planner.NoPath):
+        search(env, upper=best - 1e-3)
+
+
+def test_a_start_inside_a_moving_envelope_at_time_zero_has_no_path() -> None:
+    """:func:`planner.plan` refuses such a start up front (``start_blocked``); the search, called on
+    its own, says so itself rather than planning from inside an obstacle."""
+    env = load_environment("edge-head-on")
+    static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
+    inside = dataclasses.replace(env, start=(17.5, 3.0), goal=(1.0, 3.0))  # the mover's centre at t=0
+    movers = moving_envelopes(inside, ENVELOPE)
+    with pytest.raises(planner.NoPath, match="at time 0"):
+        safe_interval_search(
+            inside, static_map, movers, np.zeros((0, 2)), planner.Budget(30.0), tolerance(env.extent)
+        )
+
+
+def test_it_stops_at_its_budget() -> None:
+    env = load_environment("paper-partial")
+    with pytest.raises(planner.BudgetExceeded):
+        search(env, budget=planner.Budget(0.0, stride=1))
+
+
+def test_expansions_are_bounded() -> None:
+    env = load_environment("paper-partial")
+    _, _, stats = search(env)
+    assert 1 <= stats["expansions"] <= MAX_EXPANSIONS
