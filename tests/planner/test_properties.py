@@ -2,27 +2,76 @@
 
 Every answer is either a plan the independent verifier accepts — starting at the start, ending at
 the goal, never touching an obstacle, time never running backwards, arriving no earlier than the
-reported lower bound — or an honest error: blocked start or goal, or no path.
+reported lower bound — or an honest error, checked as such: a blocked start or goal names an
+obstacle whose envelope really holds it; ``no_path`` in a static scene means the brute-force
+reference (all-pairs visibility over the same envelopes, :mod:`tests.planner.reference`) finds no
+path either; ``no_path`` with moving obstacles is accepted where the static part alone has none too,
+or, for the visibility planner, where some moving obstacle comes to rest (it can block for good) or
+SIPP's bounded search says it gave up (the paper's planner is not complete among movers).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
 import planner
 from planner.verify import verify
 
+from .reference import reference_length
 from .strategies import environments
 
 HONEST = {"no_path", "start_blocked", "goal_blocked"}
+
+
+def static_reference_length(env: planner.Environment, algorithm: str) -> float:
+    """The brute-force shortest length over the envelopes the algorithm plans around."""
+    envelope = planner.DEFAULT_ENVELOPE[algorithm]
+    static = dataclasses.replace(env, obstacles=env.static_obstacles)
+    m = planner.prepare(static, algorithm="visibility", envelope=envelope).static_map
+    w = env.workspace
+    box = None if w is None else (w.min_x, w.min_y, w.max_x, w.max_y)
+    return reference_length(
+        m.envelopes.geometry,  # type: ignore[attr-defined]
+        m.envelopes.points,  # type: ignore[attr-defined]
+        np.asarray(env.start),
+        np.asarray(env.goal),
+        box,
+        tol=m.tol,  # type: ignore[attr-defined]
+    )
+
+
+def check_honest(env: planner.Environment, algorithm: str, exc: planner.PlannerError) -> None:
+    assert exc.code in HONEST, exc.message
+    if exc.code in ("start_blocked", "goal_blocked"):
+        # planner.verify measures a one-waypoint "plan" standing at the point at time 0.
+        point = env.start if exc.code == "start_blocked" else env.goal
+        ids = {o.id for o in env.obstacles}
+        assert exc.obstacle_id in ids, exc.message
+        standing = verify(env, np.array([[point[0], point[1], 0.0]]))
+        assert not standing.ok, exc.message
+        return
+    static_has_path = np.isfinite(static_reference_length(env, algorithm))
+    if not env.moving_obstacles:
+        assert not static_has_path, f"{algorithm} said no_path, the reference found one: {exc.message}"
+        return
+    if static_has_path and algorithm == "visibility":
+        # With a static path, no plan at all needs a mover that stays (comes to rest) in the way, or
+        # the search's bound on expansions (an honest "gave up", named in the message).
+        parks = any(
+            o.trajectory is not None and not np.any(o.trajectory.tail_velocity) for o in env.moving_obstacles
+        )
+        assert parks or "expansions" in exc.message, exc.message
 
 
 def check(env: planner.Environment, algorithm: str) -> None:
     try:
         result = planner.plan(env, algorithm=algorithm, time_budget=20.0)
     except planner.PlannerError as exc:
-        assert exc.code in HONEST, exc.message
+        check_honest(env, algorithm, exc)
         return
     report = verify(env, result)
     assert report.ok, [v.message for v in report.violations]
