@@ -8,6 +8,9 @@ accepted and ignored; any other unknown key is an error naming it.
 
 from __future__ import annotations
 
+import json
+from os import PathLike
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -44,6 +47,8 @@ __all__ = [
     "PlanRequest",
     "BatchRequest",
     "UNION_TAGS",
+    "load_environment",
+    "dump_request",
 ]
 
 MAX_ABS_COORDINATE = 1e9
@@ -252,3 +257,25 @@ class BatchRequest(BaseModel):
 
     model_config = _strict
     requests: list[Annotated[Any, _DocumentedAs(PlanRequest)]] = Field(min_length=1, max_length=MAX_BATCH)
+
+
+def load_environment(path: str | PathLike[str]) -> PlanRequest:
+    """Read a scenario file (``examples/*.json``, the format of ``examples/FORMAT.md``) as the
+    request it is: the body of ``POST /v1/plan``, validated.
+
+    For the in-process planner, convert it: ``planner.plan(schemas.convert.to_environment(req))``;
+    over HTTP or Zenoh, pass it to a client as it is.
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    pydantic.ValidationError
+        The file is not JSON (``json_invalid``) or breaks the format's rules, each error located.
+    """
+    return PlanRequest.model_validate_json(Path(path).read_bytes())
+
+
+def dump_request(request: PlanRequest) -> dict[str, Any]:
+    """``request`` as the JSON object of a request body (absent optional keys stay absent)."""
+    return dict(json.loads(request.model_dump_json(exclude_none=True)))

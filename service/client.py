@@ -1,7 +1,8 @@
 """A small robot-side client of Detour over Zenoh: plan with retries, or use the pub/sub path.
 
     with DetourClient(["tcp/127.0.0.1:7447"]) as detour:
-        document = detour.plan(environment)             # a plan, or status "no_path"
+        result = detour.plan(load_environment("examples/paper-partial.json"))
+        # a schemas.plan.PlanDocument (status "ok"), or an ErrorDocument with status "no_path"
 
 :meth:`DetourClient.plan` picks a live replica (round-robin, or by rendezvous on ``key`` so one
 robot keeps to one replica), queries its own key ``<prefix>/replicas/<id>/plan`` with a
@@ -16,8 +17,10 @@ The pub/sub path (:class:`RobotLink`) publishes on ``<prefix>/robots/<robot>/req
 answers on ``<prefix>/robots/<robot>/plan`` by ``request_id``, publishing again when none comes in
 time (a request in flight to a replica that dies is otherwise lost: pub/sub has no reply).
 
-The client imports only Zenoh and the standard library (plus two small modules of this package).
-Sessions it opens itself use explicit endpoints only: multicast scouting and gossip off.
+Answers are the pydantic models of :mod:`schemas.plan`, the same as the HTTP client's
+(:mod:`service.answers`). The client imports Zenoh, pydantic and the wire models — no planner, no
+numpy, no web framework (tests pin it). Sessions it opens itself use explicit endpoints only:
+multicast scouting and gossip off.
 """
 
 from __future__ import annotations
@@ -33,6 +36,10 @@ from typing import Any, Literal
 
 import zenoh
 
+from schemas.environment import PlanRequest, dump_request
+from schemas.plan import ErrorDocument, PlanDocument
+
+from .answers import DetourError, PlanRejected, PlanResult, plan_result, raise_for_error
 from .replicas import LiveReplicas, rendezvous_order
 from .zenoh_config import client_config
 from .zenoh_keys import Keys
@@ -44,26 +51,12 @@ __all__ = [
     "DetourError",
     "PlanRejected",
     "NoReplicaAnswered",
+    "PlanResult",
 ]
 
 JSON = zenoh.Encoding.APPLICATION_JSON
 RETRIED_CODES = frozenset({"overloaded"})
 """Error codes that say "this replica, not now" rather than "this request": tried elsewhere."""
-
-
-class DetourError(Exception):
-    """Base class of the client's errors."""
-
-
-class PlanRejected(DetourError):
-    """The service answered with an error document (the same body and code as HTTP's)."""
-
-    def __init__(self, document: dict[str, Any]) -> None:
-        error = document.get("error") or {}
-        self.document = document
-        self.code = str(error.get("code", "internal"))
-        self.message = str(error.get("message", ""))
-        super().__init__(f"{self.code}: {self.message}")
 
 
 class NoReplicaAnswered(DetourError):
@@ -97,14 +90,22 @@ class Answer:
         return None if error is None else str(error.get("code"))
 
 
-def _encode(environment: Mapping[str, Any] | bytes) -> bytes:
+Environment = PlanRequest | Mapping[str, Any] | bytes
+"""A planning request: the model (e.g. :func:`schemas.load_environment`), its JSON object, or bytes."""
+
+
+def _encode(environment: Environment) -> bytes:
     if isinstance(environment, bytes | bytearray | memoryview):
         return bytes(environment)
+    if isinstance(environment, PlanRequest):
+        return environment.model_dump_json(exclude_none=True).encode()
     return json.dumps(environment, separators=(",", ":")).encode()
 
 
-def _budget_seconds(environment: Mapping[str, Any] | bytes) -> float:
+def _budget_seconds(environment: Environment) -> float:
     """The request's own planning budget, if it names one (0 otherwise)."""
+    if isinstance(environment, PlanRequest):
+        return environment.planner.time_budget_ms / 1000.0
     if isinstance(environment, Mapping):
         options = environment.get("planner")
         if isinstance(options, Mapping) and isinstance(options.get("time_budget_ms"), int | float):
@@ -229,10 +230,10 @@ class DetourClient:
 
     # --- the query path -----------------------------------------------------------------------
 
-    def request(self, environment: Mapping[str, Any] | bytes, *, key: str | None = None) -> Answer:
+    def request(self, environment: Environment, *, key: str | None = None) -> Answer:
         """Ask for a plan; the :class:`Answer` holds the document, whether a plan or an error.
 
-        ``environment`` is the ``POST /v1/plan`` body (a dict, or its JSON bytes). Raises
+        ``environment`` is the ``POST /v1/plan`` body (a model, a dict, or its JSON bytes). Raises
         :class:`NoReplicaAnswered` when no attempt got an answer within :attr:`timeout`.
         """
         payload = _encode(environment)
@@ -264,16 +265,19 @@ class DetourClient:
                 self._suspect(replica)
         raise NoReplicaAnswered(notes)
 
-    def plan(self, environment: Mapping[str, Any] | bytes, *, key: str | None = None) -> dict[str, Any]:
-        """The plan document (``status`` ``"ok"``, or ``"no_path"``: both are answers).
+    def plan(self, environment: Environment, *, key: str | None = None) -> PlanResult:
+        """The plan (a :class:`~schemas.plan.PlanDocument`), or ``no_path`` (an
+        :class:`~schemas.plan.ErrorDocument`): both are answers, as over HTTP.
 
-        Raises :class:`PlanRejected` (with ``.code`` and ``.document``) for an error document and
-        :class:`NoReplicaAnswered` when nobody answered.
+        Raises :class:`PlanRejected` (with ``.code`` and ``.error``) for any other error document,
+        :class:`NoReplicaAnswered` when nobody answered, and :class:`~service.answers.BadAnswer`
+        for an answer that is not a Detour document.
         """
         answer = self.request(environment, key=key)
-        if not answer.ok:
-            raise PlanRejected(answer.document)
-        return answer.document
+        result = plan_result(answer.document)
+        if not answer.ok and isinstance(result, ErrorDocument):
+            raise PlanRejected(result)
+        return raise_for_error(result)
 
     def _attempt(self, target: str, payload: bytes, timeout: float, count: int) -> _Attempt:
         """One query; an answer, or why not (``zero replies``, ``timeout``, ``overloaded``...)."""
@@ -302,13 +306,15 @@ class DetourClient:
     # --- the pub/sub path ---------------------------------------------------------------------
 
     def publish_request(
-        self, robot_id: str, environment: Mapping[str, Any], *, request_id: str | None = None
+        self, robot_id: str, environment: PlanRequest | Mapping[str, Any], *, request_id: str | None = None
     ) -> str:
         """Publish a request for ``robot_id``; returns its ``request_id`` (a new one if not given).
 
         The owning replica publishes the answer on ``<prefix>/robots/<robot_id>/plan``
         (:meth:`subscribe_plans`, or :meth:`robot` for matching and retries).
         """
+        if isinstance(environment, PlanRequest):
+            environment = dump_request(environment)
         rid = request_id or str(environment.get("request_id") or uuid.uuid4().hex)
         body = {**environment, "request_id": rid}
         self.session.put(self.keys.robot_request(robot_id), _encode(body), encoding=JSON)
@@ -356,18 +362,20 @@ class RobotLink:
 
     def request(
         self,
-        environment: Mapping[str, Any],
+        environment: PlanRequest | Mapping[str, Any],
         *,
         request_id: str | None = None,
         timeout: float | None = None,
         attempts: int = 3,
-    ) -> dict[str, Any]:
-        """Publish, wait for the matching answer, publish again on silence; the answer document.
+    ) -> PlanDocument | ErrorDocument:
+        """Publish, wait for the matching answer, publish again on silence; the answer as its model.
 
-        Error documents are returned as they are (check ``status``), like pub/sub delivers them.
+        Error documents are returned too (check ``status``), as pub/sub delivers them.
         Raises :class:`NoReplicaAnswered` after ``attempts`` silent waits of ``timeout / attempts``
         each (default: the client's timeout in all).
         """
+        if isinstance(environment, PlanRequest):
+            environment = dump_request(environment)
         rid = request_id or str(environment.get("request_id") or uuid.uuid4().hex)
         waiting = _Waiting()
         with self._lock:
@@ -377,7 +385,7 @@ class RobotLink:
             for _ in range(max(1, attempts)):
                 self.client.publish_request(self.robot_id, environment, request_id=rid)
                 if waiting.event.wait(per_attempt) and waiting.document is not None:
-                    return waiting.document
+                    return plan_result(waiting.document)
         finally:
             with self._lock:
                 self._waiting.pop(rid, None)

@@ -285,6 +285,7 @@ def test_serve_respects_zenoh_disabled_in_the_environment(monkeypatch: pytest.Mo
     assert Settings().zenoh.enabled is False
 
 
-def test_the_robot_client_imports_neither_planner_nor_pydantic() -> None:
-    among = ["planner", "schemas", "pydantic", "fastapi", "numpy"]
-    assert imported_packages(["service.client"], among) == set()
+def test_the_robot_client_imports_no_planner_numpy_or_web_framework() -> None:
+    """It answers the wire models (pydantic), nothing heavier: a robot need not carry the planner."""
+    among = ["planner", "numpy", "shapely", "fastapi", "starlette", "uvicorn", "prometheus_client"]
+    assert imported_packages(["service.client", "service.http_client"], among) == set()

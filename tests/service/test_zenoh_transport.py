@@ -17,7 +17,7 @@ import zenoh
 from fastapi.testclient import TestClient
 
 import planner
-from schemas.plan import ReadyDocument
+from schemas.plan import ErrorDocument, PlanDocument, ReadyDocument
 from service.app import create_app
 from service.client import DetourClient
 from service.errors import INTERNAL_MESSAGE
@@ -279,7 +279,7 @@ def test_two_robots_at_once_get_their_own_plans_with_their_request_ids(
         links = {robot: client.robot(robot) for robot in ("amr-1", "amr-2")}
         time.sleep(0.2)  # subscriptions reach the replica
         scenes = {"amr-1": "paper-static", "amr-2": "edge-u-trap"}
-        results: dict[str, dict[str, Any]] = {}
+        results: dict[str, PlanDocument | ErrorDocument] = {}
 
         def ask(robot: str) -> None:
             results[robot] = links[robot].request(
@@ -292,14 +292,15 @@ def test_two_robots_at_once_get_their_own_plans_with_their_request_ids(
         for thread in threads:
             thread.join(30)
         for robot, document in results.items():
-            assert document["request_id"] == f"{robot}-req"
-            assert_valid_plan(load_environment(scenes[robot]), document)
+            assert document.request_id == f"{robot}-req"
+            assert_valid_plan(load_environment(scenes[robot]), document.model_dump(mode="json"))
         assert set(results) == set(links)
         # an error document comes back the same way, id echoed
         bad = links["amr-1"].request(
             {**SMALL, "robot": {"radius": -1, "speed": 1}}, request_id="bad", timeout=10
         )
-        assert bad["error"]["code"] == "invalid" and bad["request_id"] == "bad"
+        assert isinstance(bad, ErrorDocument)
+        assert bad.error.code == "invalid" and bad.request_id == "bad"
         for link in links.values():
             link.close()
     finally:
