@@ -24,13 +24,18 @@ services:
     ports:
       - "127.0.0.1:7447:7447" # robots and tools on this host: connect to tcp/127.0.0.1:7447
     init: true
+    user: "65532:65532" # zenohd needs no privilege: an unprivileged port, no writes
+    read_only: true
+    tmpfs: [/tmp]
+    cap_drop: [ALL]
+    security_opt: ["no-new-privileges:true"]
     restart: unless-stopped
 
   detour:
     build:
       context: ..
       dockerfile: Dockerfile
-    image: localhost/detour:latest
+    image: localhost/detour:0.1.0 # the project's version (pyproject.toml): a pinned tag, never :latest
     deploy:
       replicas: 3
       resources:

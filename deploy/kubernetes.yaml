@@ -3,8 +3,9 @@
 #
 #   kubectl apply -n robots -f deploy/kubernetes.yaml
 #
-# The image is the repository's Dockerfile (push it to a registry your cluster pulls from and put
-# its name below). HTTP: the Service "detour" balances port 8000 over the ready replicas. Zenoh:
+# The image is the repository's Dockerfile, tagged with the project's version (docker build -t
+# localhost/detour:0.1.0 .; push it to a registry your cluster pulls from and put its name
+# below). HTTP: the Service "detour" balances port 8000 over the ready replicas. Zenoh:
 # every replica is a peer connected to the router Service "zenoh-router"; robots connect to that
 # router as well (tcp/zenoh-router.<namespace>.svc:7447), and the replicas share the queries as
 # issue 5 describes. Port 7447 of the Service "detour" lets a session attach to one replica
@@ -38,6 +39,12 @@ spec:
     metadata:
       labels: { app.kubernetes.io/name: zenoh-router, app.kubernetes.io/part-of: detour }
     spec:
+      # zenohd needs no privilege: an unprivileged port, no writes outside /tmp.
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 65532
+        runAsGroup: 65532
+        seccompProfile: { type: RuntimeDefault }
       containers:
         - name: zenohd
           image: eclipse/zenoh:1.10.2 # match the eclipse-zenoh version in the Detour image
@@ -55,11 +62,16 @@ spec:
             limits: { cpu: "1", memory: 256Mi }
           securityContext:
             allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: { drop: [ALL] }
           volumeMounts:
             - { name: config, mountPath: /etc/zenoh, readOnly: true }
+            - { name: tmp, mountPath: /tmp }
       volumes:
         - name: config
           configMap: { name: zenoh-router }
+        - name: tmp
+          emptyDir: { sizeLimit: 16Mi }
 ---
 apiVersion: v1
 kind: Service
@@ -101,7 +113,9 @@ spec:
         seccompProfile: { type: RuntimeDefault }
       containers:
         - name: detour
-          image: localhost/detour:latest # replace with your registry's copy of the image
+          # A pinned tag (the project's version, pyproject.toml), never :latest: every pod of a
+          # rollout runs the same build. Replace the registry with yours; keep the tag in step.
+          image: localhost/detour:0.1.0
           imagePullPolicy: IfNotPresent
           ports:
             - { name: http, containerPort: 8000, protocol: TCP }

@@ -8,15 +8,23 @@ from __future__ import annotations
 
 import json
 import logging
+import sysconfig
 from pathlib import Path
 from typing import Any
 
-__all__ = ["BUNDLED_EXAMPLES", "read_examples"]
+__all__ = ["BUNDLED_EXAMPLES", "INSTALLED_EXAMPLES", "REPOSITORY_EXAMPLES", "read_examples"]
 
 logger = logging.getLogger(__name__)
 
-BUNDLED_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-"""The repository's scenario files; absent in an installed wheel, where there are simply none."""
+REPOSITORY_EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+"""The repository's scenario files (a source checkout or an editable install)."""
+
+INSTALLED_EXAMPLES = Path(sysconfig.get_path("data")) / "share" / "detour" / "examples"
+"""Where a wheel installs the same files (``[tool.setuptools.data-files]``; in the image,
+``/opt/detour/share/detour/examples``)."""
+
+BUNDLED_EXAMPLES = REPOSITORY_EXAMPLES if REPOSITORY_EXAMPLES.is_dir() else INSTALLED_EXAMPLES
+"""The scenario files this installation bundles: the repository's, else the installed copy."""
 
 
 def read_examples(folder: Path | None = None) -> dict[str, dict[str, Any]]:

@@ -1,7 +1,8 @@
 """The container image and deployment manifests: lint, structure, and agreement with the service.
 
 What is checked here, without a container engine: hadolint passes on the Dockerfile and shellcheck
-on the smoke script; the Dockerfile is the multi-stage, non-root, hermetic build issue 6 asks for;
+on the smoke script; the Dockerfile is the multi-stage, non-root build issue 6 asks for, whose
+build stage builds every wheel (offline from ./wheelhouse where there is one);
 ``.dockerignore`` keeps tests, caches and virtualenvs out but lets the source and the wheelhouse in;
 ``deploy/compose.yaml`` and ``deploy/kubernetes.yaml`` parse, name only real ``DETOUR_*`` settings
 with values the settings accept, and use the service's real ports and probe paths; every Zenoh
@@ -226,15 +227,58 @@ def test_dockerfile_is_a_multi_stage_build_on_a_configurable_base() -> None:
     assert copies == ["--from=build /opt/detour /opt/detour"]
 
 
-def test_dockerfile_installs_hermetically_from_the_wheelhouse() -> None:
-    build = stages(DOCKERFILE.read_text(encoding="utf-8"))[0]
-    env = env_of(build)
-    assert env["PIP_NO_INDEX"] == "1" and env["PIP_FIND_LINKS"] == "/wheels"
-    assert ("COPY", "wheelhouse/ /wheels/") in build
+def test_dockerfile_builds_every_wheel_in_its_build_stage() -> None:
+    """A clean clone builds (no wheelhouse needed); a wheelhouse, where there is one, is the only source."""
+    build, runtime = stages(DOCKERFILE.read_text(encoding="utf-8"))
+    assert "PIP_NO_INDEX" not in env_of(build), "set only when ./wheelhouse holds wheels"
+    assert ("COPY", ". .") in build, "the whole (allowlisted) context: kernel/ and wheelhouse/ are optional"
     run = " ".join(args for keyword, args in build if keyword == "RUN")
-    assert "pip wheel" in run and "pip install" in run
-    # No index URL anywhere, so nothing in the build can reach one.
+    assert "export PIP_NO_INDEX=1 PIP_FIND_LINKS=/src/wheelhouse" in run
+    assert "pip wheel --wheel-dir /dist ." in run, "the project and its dependencies as wheels"
+    assert "pip install --no-index --find-links /dist detour" in run
+    # No index URL anywhere: pip uses the one it is configured with, or none.
     assert "--index-url" not in run and "--extra-index-url" not in run
+    # The compiler is the build stage's: the kernel is C++ (scikit-build-core brings cmake).
+    assert "apt-get install -y --no-install-recommends g++" in run
+    assert "share/detour/examples/paper-static.json" in run, "the wheel ships the examples"
+    runtime_runs = " ".join(args for keyword, args in runtime if keyword == "RUN")
+    assert "apt-get" not in runtime_runs and "pip" not in runtime_runs
+
+
+def test_the_wheel_ships_every_bundled_example() -> None:
+    """The image lists the examples because the wheel installs them where service.examples looks."""
+    from service.examples import INSTALLED_EXAMPLES
+
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    data_files = meta["tool"]["setuptools"]["data-files"]
+    assert data_files == {"share/detour/examples": ["examples/*.json"]}
+    assert INSTALLED_EXAMPLES.parts[-3:] == ("share", "detour", "examples")
+    patterns = ignore_patterns()
+    for path in sorted((ROOT / "examples").glob("*.json")):
+        assert not docker_ignored(f"examples/{path.name}", patterns), path.name
+    assert docker_ignored("examples/FORMAT.md", patterns)
+
+
+def test_manifests_pin_the_image_tag_to_the_project_version() -> None:
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["version"]
+    (container,) = k8s("Deployment", "detour")["spec"]["template"]["spec"]["containers"]
+    assert container["image"].rsplit(":", 1)[1] == version
+    assert compose()["services"]["detour"]["image"].rsplit(":", 1)[1] == version
+    for doc in kubernetes():
+        if doc["kind"] == "Deployment":
+            for c in doc["spec"]["template"]["spec"]["containers"]:
+                assert ":" in c["image"] and not c["image"].endswith(":latest"), c["image"]
+
+
+def test_the_router_pod_runs_non_root_on_a_read_only_root() -> None:
+    pod = k8s("Deployment", "zenoh-router")["spec"]["template"]["spec"]
+    assert pod["securityContext"]["runAsNonRoot"] is True and pod["securityContext"]["runAsUser"] != 0
+    (container,) = pod["containers"]
+    security = container["securityContext"]
+    assert security["readOnlyRootFilesystem"] is True
+    assert security["allowPrivilegeEscalation"] is False and security["capabilities"]["drop"] == ["ALL"]
+    router = compose()["services"]["zenoh-router"]
+    assert router["read_only"] is True and not str(router["user"]).startswith("0")
 
 
 def test_dockerfile_runtime_settings_ports_and_entrypoint() -> None:
@@ -283,7 +327,9 @@ def test_dockerignore_keeps_tests_caches_and_venvs_out_and_the_source_in() -> No
         assert docker_ignored(path, patterns), f"{path} would enter the build context"
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     packages = meta["tool"]["setuptools"]["packages"]
-    for path in ["pyproject.toml", "wheelhouse/numpy-2.0-cp311.whl", *(f"{p}/__init__.py" for p in packages)]:
+    kept = ["pyproject.toml", "wheelhouse/numpy-2.0-cp311.whl", "examples/paper-static.json"]
+    kept += ["CMakeLists.txt", "kernel/src/kernel.cpp"]
+    for path in [*kept, *(f"{p}/__init__.py" for p in packages)]:
         assert not docker_ignored(path, patterns), f"{path} is kept out of the build context"
 
 
@@ -292,7 +338,8 @@ def test_every_copied_source_is_in_the_build_context() -> None:
     for keyword, args in instructions(DOCKERFILE.read_text(encoding="utf-8")):
         if keyword == "COPY" and not args.startswith("--from"):
             for source in args.split()[:-1]:
-                if "*" not in source:  # optional globs (README.md*) may match nothing
+                # optional globs (README.md*) may match nothing; "." is the allowlisted context
+                if "*" not in source and source != ".":
                     assert not docker_ignored(source.rstrip("/"), patterns), source
 
 
