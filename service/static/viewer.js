@@ -23,6 +23,7 @@
     loop: 0,
     playing: false,
     lastFrame: null,
+    linking: false, // following the page's link: do not rewrite the address meanwhile
     px: 1, // world units per screen pixel
     moving: [], // [{traj, element}]
     waits: [], // [{t0, t1, element, item}]
@@ -63,7 +64,62 @@
     const planner = { ...(state.scenario.planner || {}) };
     planner.algorithm = $("algorithm").value;
     planner.envelope = $("envelope").value;
+    const budget = $("budget").value.trim();
+    if (budget !== "") planner.time_budget_ms = Number(budget); // the server checks the range
     return JSON.stringify({ ...state.scenario, planner });
+  }
+
+  // ---------------------------------------------------------------- deep link
+  // /?example=NAME[&algorithm=A][&envelope=E][&budget=MS] opens that bundled example with those
+  // settings and plans it; the page keeps its address in step with the choices, so it can be shared.
+  function linkQuery() {
+    const q = new URLSearchParams();
+    const name = $("example").value;
+    if (name) q.set("example", name);
+    if ($("algorithm").value !== "visibility") q.set("algorithm", $("algorithm").value);
+    if ($("envelope").value !== DEFAULT_ENVELOPE[$("algorithm").value]) q.set("envelope", $("envelope").value);
+    if ($("budget").value.trim() !== "") q.set("budget", $("budget").value.trim());
+    const text = q.toString();
+    return text ? "?" + text : "./";
+  }
+
+  function updateLink() {
+    const query = linkQuery();
+    $("link").setAttribute("href", query);
+    if (!state.linking) history.replaceState(null, "", query === "./" ? location.pathname : query);
+  }
+
+  function setSelect(id, value) {
+    const select = $(id);
+    if (value === null) return true;
+    if (![...select.options].some((o) => o.value === value)) return false;
+    select.value = value;
+    return true;
+  }
+
+  async function followLink() {
+    const q = new URLSearchParams(location.search);
+    const name = q.get("example");
+    if (!name) return;
+    state.linking = true;
+    try {
+      if (!setSelect("algorithm", q.get("algorithm"))) {
+        showError(errorDoc("invalid", `unknown algorithm ${JSON.stringify(q.get("algorithm"))} in the link`, "algorithm").error);
+        return;
+      }
+      $("envelope").value = DEFAULT_ENVELOPE[$("algorithm").value];
+      setSelect("envelope", q.get("envelope"));
+      if (q.get("budget") !== null) $("budget").value = q.get("budget");
+      if (!setSelect("example", name)) {
+        showError(errorDoc("not_found", `no bundled example named ${JSON.stringify(name)}; see the list`).error);
+        status("The link names no bundled example.");
+        return;
+      }
+      if (await loadExample(name)) await plan();
+    } finally {
+      state.linking = false;
+      updateLink();
+    }
   }
 
   // ---------------------------------------------------------------- messages
@@ -224,9 +280,28 @@
     return shapeElement(shape, { class: "halo", "stroke-width": 2 * s }, halos || parent);
   }
 
-  function label(x, y, text, parent) {
+  function label(x, y, text, parent, attrs = {}) {
     const k = state.px;
-    return el("text", { transform: `translate(${x} ${y}) scale(${k} ${-k})` }, parent, text);
+    return el("text", { transform: `translate(${x} ${y}) scale(${k} ${-k})`, ...attrs }, parent, text);
+  }
+
+  // The largest 1, 2 or 5 times a power of ten not above `v`.
+  function niceLength(v) {
+    const p = Math.pow(10, Math.floor(Math.log10(v)));
+    return [5, 2, 1].map((m) => m * p).find((c) => c <= v) || p;
+  }
+
+  // A bar of a round length in metres at the bottom left of the scene, about a fifth of its width.
+  function scaleBar(x0, y0, x1, parent) {
+    const px = state.px;
+    const metres = niceLength((x1 - x0) / 5);
+    const [ax, ay] = [x0 + 12 * px, y0 + 12 * px];
+    const g = el("g", { id: "scale-bar", class: "scale-bar", "data-metres": metres }, parent);
+    el("line", { x1: ax, y1: ay, x2: ax + metres, y2: ay, "stroke-width": 2 * px }, g);
+    for (const x of [ax, ax + metres]) el("line", { x1: x, y1: ay - 3 * px, x2: x, y2: ay + 3 * px, "stroke-width": px }, g);
+    const text = metres >= 1 ? `${metres} m` : `${(metres * 100).toFixed(metres >= 0.01 ? 0 : 1)} cm`;
+    label(ax + metres / 2, ay + 9 * px, text, g);
+    return g;
   }
 
   function sceneBounds(sc, obstacles, s) {
@@ -286,6 +361,7 @@
     const movingLayer = el("g", { class: "moving" }, world);
     const movingHalos = el("g", { class: "halos" }, movingLayer);
     const waitLayer = el("g", { class: "waits" }, world);
+    const labels = el("g", { class: "labels" }, world);
     const end = sceneEnd(obstacles);
     state.loop = end > 0 ? end + Math.max(HOLD * end, 1) : 0;
     for (const o of obstacles) {
@@ -293,9 +369,12 @@
       const cls = id === state.culprit ? "ob culprit" : "ob";
       const traj = trajectory(o);
       const attrs = { class: cls, "data-obstacle-id": id, "stroke-width": 0.6 * px };
+      const [cx, cy] = centroid(o.shape);
+      const tag = { class: "ob-label", "data-label-of": id };
       if (!traj) {
         envelopeElement(o.shape, s, kind, envelopes, halos);
         shapeElement(o.shape, attrs, shapes);
+        label(cx, cy, id, labels, tag);
         continue;
       }
       const ref = centroid(o.shape);
@@ -310,6 +389,7 @@
       const haloGroup = el("g", {}, movingHalos);
       envelopeElement(o.shape, s, kind, group, haloGroup);
       shapeElement(o.shape, attrs, group);
+      label(cx, cy, id, group, tag); // moves with its obstacle
       el("title", {}, group, id);
       state.moving.push({ traj, elements: [group, haloGroup] });
     }
@@ -324,6 +404,7 @@
     el("circle", { class: "body", r: radius }, r);
     if (radius / px < 4) el("circle", { class: "pin", r: 4 * px, "stroke-width": px }, r);
     state.robot = r;
+    scaleBar(x0, y0, x1, world);
     const slider = $("time");
     slider.max = String(state.loop);
     slider.disabled = state.loop <= 0;
@@ -426,7 +507,8 @@
 
   function loadFile(file) {
     if (!file) return;
-    file.text().then((text) => loadText(text, file.name), (err) => showError(errorDoc("invalid", err.message).error));
+    $("example").value = ""; // a file is not a bundled example: the link no longer names one
+    file.text().then((text) => { loadText(text, file.name); updateLink(); }, (err) => showError(errorDoc("invalid", err.message).error));
   }
 
   async function loadExamples() {
@@ -445,16 +527,19 @@
     showError(null);
     status(result.document.examples.length ? "Pick an example or load a file." : "No bundled examples; load a file.");
     select.dataset.loaded = String(result.document.examples.length);
+    await followLink();
   }
 
   async function loadExample(name) {
-    if (!name) return;
+    if (!name) return false;
     const result = await call("v1/examples/" + encodeURIComponent(name));
     if (!result.ok) {
       showError(result.document.error);
-      return;
+      return false;
     }
     setScenario(result.document, name);
+    updateLink();
+    return true;
   }
 
   async function plan() {
@@ -538,7 +623,9 @@
   function init() {
     $("example").addEventListener("change", (e) => loadExample(e.target.value));
     $("file").addEventListener("change", (e) => loadFile(e.target.files[0]));
-    $("algorithm").addEventListener("change", (e) => { $("envelope").value = DEFAULT_ENVELOPE[e.target.value]; });
+    $("algorithm").addEventListener("change", (e) => { $("envelope").value = DEFAULT_ENVELOPE[e.target.value]; updateLink(); });
+    $("envelope").addEventListener("change", updateLink);
+    $("budget").addEventListener("change", updateLink);
     $("plan").addEventListener("click", plan);
     $("download").addEventListener("click", downloadSvg);
     $("play").addEventListener("click", () => setPlaying(!state.playing));

@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp, serve(Path(tmp) / "serve.log") as base, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS, headless=True)
-        page = browser.new_page(viewport={"width": 1280, "height": 820})
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(f"{base}/")
         page.wait_for_selector(f"#example option[value='{SCENARIO}']", state="attached")
         page.select_option("#example", SCENARIO)
@@ -67,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         wait = page.locator("#waits li")
         if wait.count():
             wait.first.click()  # the moment the robot starts waiting: the reason is in the picture
-            page.evaluate("window.scrollTo(0, 0)")
+            # the controls column scrolls on its own (the click scrolled it): show it from the top
+            page.evaluate("document.querySelector('#controls').scrollTop = 0")
         shot = args.out / "screenshot-viewer.png"
         page.screenshot(path=str(shot))
         browser.close()

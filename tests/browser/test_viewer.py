@@ -219,3 +219,116 @@ def test_the_token_is_asked_for_and_sent(page: Any, token_server: str) -> None:
     page.click("#plan")
     page.wait_for_selector("#plan-path", state="attached")
     assert page.locator("#error").is_hidden()
+
+
+# --- labels, scale bar, deep link, time budget, small screens -------------------------------------
+
+
+def test_every_obstacle_is_labelled_with_its_id_where_it_is(page: Any, server: str) -> None:
+    """Waits say "for cart": the map says which obstacle that is, and the label moves with it."""
+    plan_example(page, server, "paper-partial")
+    scenario = load_document("paper-partial")
+    labels = page.eval_on_selector_all(
+        "#map text.ob-label", "els => els.map(e => [e.dataset.labelOf, e.textContent])"
+    )
+    assert sorted(labels) == sorted([o["id"], o["id"]] for o in scenario["obstacles"])
+    for obstacle in scenario["obstacles"]:
+        label_box = page.locator(f"#map text[data-label-of='{obstacle['id']}']").bounding_box()
+        shape_box = page.locator(f"#map [data-obstacle-id='{obstacle['id']}']").bounding_box()
+        centre = (label_box["x"] + label_box["width"] / 2, label_box["y"] + label_box["height"] / 2)
+        assert shape_box["x"] - 1 <= centre[0] <= shape_box["x"] + shape_box["width"] + 1, obstacle["id"]
+        assert shape_box["y"] - 1 <= centre[1] <= shape_box["y"] + shape_box["height"] + 1, obstacle["id"]
+    waited_for = {w["obstacle"] for w in plan_document(server, scenario)[1]["waits"]} - {None}
+    assert waited_for and waited_for <= {label for label, _ in labels}
+    cart = "#map text[data-label-of='cart']"
+    before = page.locator(cart).bounding_box()
+    set_slider(page, 10.0)
+    after = page.locator(cart).bounding_box()
+    assert abs(after["x"] - before["x"]) + abs(after["y"] - before["y"]) > 5  # it moved with the cart
+
+
+def test_the_scale_bar_is_as_long_as_it_says(page: Any, server: str) -> None:
+    plan_example(page, server, "paper-static")
+    workspace = load_document("paper-static")["workspace"]
+    metres = float(page.get_attribute("#scale-bar", "data-metres") or 0)
+    assert metres > 0 and f"{metres:g} m" == page.text_content("#scale-bar text")
+    assert re.fullmatch(r"[125]0*(\.0+)?", f"{metres:g}".replace(".", "").lstrip("0") or "0")
+    ws_box = page.locator("#map rect.ws").bounding_box()
+    pixels_per_metre = ws_box["width"] / (workspace["max"][0] - workspace["min"][0])
+    bar = page.locator("#scale-bar line").first.bounding_box()
+    # Chromium's boxes of stroked SVG shapes include the stroke (1 px for the workspace, 2 for the bar)
+    assert bar["width"] == pytest.approx(metres * pixels_per_metre, abs=3.0)
+    # about a fifth of the scene, and inside the map
+    map_box = page.locator("#map").bounding_box()
+    assert 0.08 * map_box["width"] <= bar["width"] <= 0.3 * map_box["width"]
+    assert map_box["x"] <= bar["x"] and bar["y"] + bar["height"] <= map_box["y"] + map_box["height"]
+
+
+def test_a_deep_link_opens_and_plans_an_example(page: Any, server: str, console: Console) -> None:
+    page.goto(f"{server}/?example=paper-partial&algorithm=direction&budget=5000")
+    page.wait_for_selector("#scenario-name:has-text('paper-partial')")
+    page.wait_for_selector("#plan-path", state="attached")
+    assert page.input_value("#example") == "paper-partial"
+    assert page.input_value("#algorithm") == "direction" and page.input_value("#envelope") == "box"
+    assert page.input_value("#budget") == "5000"
+    _, document = plan_document(server, load_document("paper-partial"))
+    assert page.text_content("#fig-length") == f"{document['length']:.3f} m"
+    # The address follows later choices, and the page offers it as a link.
+    page.select_option("#example", "paper-static")
+    page.wait_for_selector("#scenario-name:has-text('paper-static')")
+    assert page.evaluate("location.search") == "?example=paper-static&algorithm=direction&budget=5000"
+    assert page.get_attribute("#link", "href") == "?example=paper-static&algorithm=direction&budget=5000"
+    assert console.errors == []
+
+
+def test_a_deep_link_to_an_unknown_example_says_so(page: Any, server: str) -> None:
+    page.goto(f"{server}/?example=no-such-scene")
+    page.wait_for_selector("#error", state="visible")
+    assert page.text_content("#error-code") == "not_found"
+    assert "no-such-scene" in (page.text_content("#error-message") or "")
+    assert page.locator("#plan-path").count() == 0
+
+
+def test_the_time_budget_field_is_sent_and_checked_by_the_server(page: Any, server: str) -> None:
+    plan_example(page, server, "paper-static")
+    page.fill("#budget", "250")
+    with page.expect_request(lambda r: r.url.endswith("/v1/plan") and r.method == "POST") as sent:
+        page.click("#plan")
+    body = json.loads(sent.value.post_data or "{}")
+    assert body["planner"] == {"algorithm": ALGORITHM, "envelope": ENVELOPE, "time_budget_ms": 250}
+    page.wait_for_selector("#plan-path", state="attached")
+    page.fill("#budget", "0")  # below the format's minimum: the API's own error, with its field
+    page.click("#plan")
+    page.wait_for_selector("#error", state="visible")
+    assert page.text_content("#error-code") == "invalid"
+    assert page.text_content("#error-field code") == "planner.time_budget_ms"
+
+
+def test_nothing_is_clipped_at_800_by_600(browser: Any, server: str, console: Console) -> None:
+    context = browser.new_context(viewport={"width": 800, "height": 600})
+    try:
+        page = context.new_page()
+        page.on("console", lambda m: console.errors.append(m.text) if m.type == "error" else None)
+        plan_example(page, server, "paper-partial")
+        size = page.evaluate(
+            "() => [document.documentElement.scrollWidth, document.documentElement.scrollHeight]"
+        )
+        assert size[0] <= 800 and size[1] <= 600, f"the page scrolls: {size}"
+        for selector in ("#map", "#timebar", "#play", "#time", "#clock", "#speed", "#status", ".legend"):
+            box = page.locator(selector).bounding_box()
+            assert box is not None, selector
+            assert box["x"] >= 0 and box["x"] + box["width"] <= 800 + 0.5, selector
+            assert box["y"] >= 0 and box["y"] + box["height"] <= 600 + 0.5, selector
+        map_box = page.locator("#map").bounding_box()
+        assert map_box["width"] >= 400 and map_box["height"] >= 300, map_box
+        # The controls column scrolls on its own; every control in it can be reached.
+        assert page.eval_on_selector("#controls", "e => getComputedStyle(e).overflowY") == "auto"
+        for selector in ("#example", "#budget", "#plan", "#token", "#fig-length", "#waits li"):
+            target = page.locator(selector).first
+            target.scroll_into_view_if_needed()
+            box = target.bounding_box()
+            assert box is not None and box["y"] >= 0 and box["y"] + box["height"] <= 600 + 0.5, selector
+            assert box["x"] >= 0 and box["x"] + box["width"] <= 800 + 0.5, selector
+        assert console.errors == []
+    finally:
+        context.close()
