@@ -202,7 +202,9 @@ def _frame(env: Environment, plan: Plan | None, timeline: _Timeline) -> _Frame:
                 xs += [float(a[:, 0].min()), float(a[:, 0].max())]
                 ys += [float(a[:, 1].min()), float(a[:, 1].max())]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
-    span = max(x1 - x0, y1 - y0)
+    # A scene of one point (start == goal, nothing else, a robot below float resolution there) has
+    # no extent: give it a thousand ulps of its coordinates, so the picture still resolves.
+    span = max(x1 - x0, y1 - y0, 1e3 * math.ulp(max(abs(x0), abs(x1), abs(y0), abs(y1), 1.0)))
     x0, y0, x1, y1 = x0 - MARGIN * span, y0 - MARGIN * span, x1 + MARGIN * span, y1 + MARGIN * span
     span *= 1 + 2 * MARGIN
     scale = MAP_PX / span

@@ -229,3 +229,15 @@ def test_every_example_renders(viewer_client: TestClient) -> None:
             assert response.json() == expected.json(), name
     # Every bundled scenario but the two with a blocked start or goal is drawn.
     assert pictures == len([n for n in SCENARIO_NAMES if not n.startswith("scale-")]) - 2
+
+
+def test_a_scene_without_extent_is_still_a_picture(viewer_client: TestClient) -> None:
+    """Found by the fuzzer: start == goal at 4e8 m with a radius below float resolution there made
+    the picture's scale a division by zero (a 500)."""
+    point = [-5.960464477539063e-08, 400961428.41888285]
+    body = {"robot": {"radius": 5e-324, "speed": 1.0}, "start": point, "goal": point}
+    expected = viewer_client.post("/v1/plan", json=body)
+    response = viewer_client.post("/v1/plan.svg", json=body)
+    assert expected.status_code == response.status_code == 200
+    assert response.headers["x-detour-status"] == expected.json()["status"]
+    ET.fromstring(response.text)
