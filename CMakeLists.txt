@@ -20,3 +20,9 @@ nanobind_add_module(_kernel NB_STATIC NOMINSIZE
   kernel/shortest_path.cpp)
 target_compile_options(_kernel PRIVATE -O2 -Wall -Wextra)
 install(TARGETS _kernel LIBRARY DESTINATION planner)
+
+# The bundled scenario files, for /docs examples and the viewer's list in an installed wheel (and so
+# in the image): under <prefix>/share/detour/examples (service/examples.py looks there when there
+# is no repository copy).
+install(DIRECTORY examples/ DESTINATION ${SKBUILD_DATA_DIR}/share/detour/examples
+        FILES_MATCHING PATTERN "*.json")

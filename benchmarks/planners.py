@@ -1,14 +1,16 @@
 """Benchmark of the visibility planner: ``python -m benchmarks.planners`` (not part of the tests).
 
-Prints a markdown table. For the paper's scenarios and for generated scenes of 10, 100, 1,000 and
-10,000 static obstacles (seeded; mixed rectangles, discs, convex and concave polygons in a square
-sized for the count, start and goal in opposite corners kept free):
+Prints a markdown table. For paper-static, paper-partial's static part, scale-100, scale-1000 and
+generated scenes (``--sizes``, default 10,000 static obstacles; seeded; mixed rectangles, discs,
+convex and concave polygons in a square sized for the count, start and goal in opposite corners
+kept free):
 
-- ``prepare``: median time of :func:`planner.visibility.prepare` (exact envelopes);
-- ``cold``: median time of the first query on a freshly prepared map (its neighbour caches empty),
-  so ``prepare + cold`` is what a single request costs;
-- ``warm``: median time of the same query repeated on a prepared map (caches filled), what a
-  long-lived service pays for repeated queries;
+- ``vertices``: the circles the kernel's search may wrap (convex corners and circle obstacles);
+- ``prepare``: median time of :func:`planner.visibility.prepare` (exact geometry, in the kernel);
+- ``first``: median time of the first query on a freshly prepared map, so ``prepare + first`` is
+  what a single request costs;
+- ``repeated``: median time of the same query again on the same map (the map keeps no caches, so
+  this differs from ``first`` only by warm processor caches);
 - path length, and the ratio to the paper's direction planner (box envelopes) with its time;
 - extremitypathfinder 2.7.2 (a third-party visibility-graph planner, benchmark dependency only) on
   the same envelope polygons, where the scene is small enough for its quadratic preparation.
@@ -53,7 +55,7 @@ from planner.visibility import StaticMap, prepare, shortest_path
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ROBOT = Robot(0.2, 0.1, 0.6)
-SIZES = (10, 100, 1000, 10000)
+SIZES = (10000,)
 
 
 # --- scenes -----------------------------------------------------------------------------------------
@@ -149,7 +151,7 @@ def measure(
             (path, _), dt = timed(lambda m=m: shortest_path(m, env.start, env.goal, budget=Budget(budget)))
         except planner.PlannerError as err:
             row.vertices, row.prepare_ms, row.note = (
-                len(m.envelopes.points),
+                m.node_count,
                 statistics.median(prep),
                 err.code,
             )
@@ -157,7 +159,7 @@ def measure(
         cold.append(dt)
         _, dt = timed(lambda m=m: shortest_path(m, env.start, env.goal, budget=Budget(budget)))
         warm.append(dt)
-    row.vertices = len(m.envelopes.points)
+    row.vertices = m.node_count
     row.prepare_ms, row.cold_ms, row.warm_ms = (statistics.median(x) for x in (prep, cold, warm))
     row.length = polyline_length(path)
     if direction:
@@ -178,12 +180,17 @@ def measure(
 
 
 def epf_row(name: str, m: StaticMap, env: Environment, runs: int) -> tuple[str, str]:
-    """extremitypathfinder on the same envelope rings (its holes) inside a boundary box."""
+    """extremitypathfinder on the obstacles' envelopes as polygons (GEOS, arcs circumscribed in
+    0.1 rad steps: it plans for polygons only) inside a boundary box."""
     try:
         from extremitypathfinder import PolygonEnvironment
     except ImportError:
         return name, "| extremitypathfinder n/a (pip install the `bench` extra) |"
-    rings = [r for r, hole in zip(m.envelopes.rings, m.envelopes.is_hole.tolist(), strict=True) if not hole]
+    from planner.envelopes import envelope_polygons
+
+    shapes = [o.shape for o in env.static_obstacles]
+    envelopes = envelope_polygons(shapes, env.robot.safety - m.tol, "exact", tol=m.tol)
+    rings = [r for r, hole in zip(envelopes.rings, envelopes.is_hole.tolist(), strict=True) if not hole]
     pts = np.vstack([*rings, np.array([env.start, env.goal])])
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     boundary = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
@@ -203,7 +210,7 @@ def epf_row(name: str, m: StaticMap, env: Environment, runs: int) -> tuple[str, 
         (path, length), dt = timed(lambda e=epf: e.find_shortest_path(env.start, env.goal))
         query.append(dt)
     return name, (
-        f"| {name} (extremitypathfinder 2.7.2, same envelopes) | {len(m.envelopes.points)} "
+        f"| {name} (extremitypathfinder 2.7.2, polygonal envelopes) | {len(envelopes.points)} "
         f"| {statistics.median(prep):.1f} | {statistics.median(query):.2f} | – "
         f"| {statistics.median(prep) + statistics.median(query):.1f} | {float(length):.3f} | – | – |"
     )
@@ -259,7 +266,7 @@ def fmt(x: float, digits: int = 1) -> str:
 
 def table(rows: Sequence[Row]) -> list[str]:
     lines = [
-        "| scene | vertices | prepare ms | query ms (cold) | query ms (warm) | prepare + query ms "
+        "| scene | vertices | prepare ms | query ms (first) | query ms (repeated) | prepare + first ms "
         "| length m | direction m (ms) | length / direction |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
@@ -284,14 +291,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--no-direction", action="store_true", help="skip the paper's planner")
     ap.add_argument("--direction-budget", type=float, default=20.0, help="seconds for the paper's planner")
     ap.add_argument(
-        "--epf-max-vertices", type=int, default=1500, help="largest scene for extremitypathfinder"
+        "--epf-max-obstacles", type=int, default=100, help="largest scene for extremitypathfinder"
     )
     ap.add_argument("--budget", type=float, default=300.0, help="seconds allowed for one visibility query")
     ap.add_argument("--dynamic", action="store_true", help="add the moving-obstacle rows")
     args = ap.parse_args(argv)
 
     scenes: list[tuple[str, Environment]] = [
-        (n, scenario(n)) for n in ("paper-static", "paper-partial", "paper-dynamic")
+        (n, scenario(n)) for n in ("paper-static", "paper-partial", "scale-100", "scale-1000")
     ]
     scenes += [(f"generated-{k}", generate(k, args.seed + k)) for k in args.sizes]
     rows, epf = [], []
@@ -307,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         )
         rows.append(row)
         print(table([row])[-1], flush=True)  # progress; the full table follows
-        if 0 < row.vertices <= args.epf_max_vertices:
+        if 0 < row.vertices and len(env.static_obstacles) <= args.epf_max_obstacles:
             m = prepare(env.static_obstacles, env.robot, workspace=env.workspace)
             epf.append(epf_row(name, m, env, max(1, min(runs, 3)))[1])
     print(f"Machine: {machine()}\n", flush=True)

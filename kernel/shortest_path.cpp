@@ -153,7 +153,23 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
     int i0 = g.cx(c.x), j0 = g.cy(c.y);
     int lo = b == 0 ? 0 : (kFirstBand << (b - 1)), hi = b == 0 ? kFirstBand : (kFirstBand << b);
     hi = std::min(hi, rings_ + 1);
+    // A cell whose every point is seen from c outside the cone of departure directions (widened
+    // by what the radii can turn a tangent) holds no candidate: skip it whole.
+    const bool coned = v < n_ && !nodes_[v].full;
+    const double slack = 0.7072 * g.cell + rho(v) + m_.max_rho();
+    const double turn = coned ? nodes_[v].turn : 0.0;
+    const V2 from = coned ? static_cast<double>(sigma) * nodes_[v].ein : V2{1, 0};
+    auto outside_cone = [&](int i, int j) {
+        if (!coned) return false;
+        V2 mid{g.x0 + (i + 0.5) * g.cell - c.x, g.y0 + (j + 0.5) * g.cell - c.y};
+        double dist = norm(mid);
+        if (!(dist > slack)) return false;
+        double widen = std::asin(slack / dist) + kAngleTol;
+        double a = std::atan2(cross(from, mid), dot(from, mid));  // (-pi, pi], from the cone's start
+        return a < -widen || a > turn + widen;
+    };
     auto take = [&](int i, int j) {
+        if (outside_cone(i, j)) return;
         for (const int32_t* w = g.begin(i, j); w != g.end(i, j); ++w) {
             if (*w == v) continue;
             const Node& nd = nodes_[*w];

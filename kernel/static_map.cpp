@@ -246,10 +246,10 @@ bool StaticMap::feature_blocks(int32_t f, V2 a, V2 b, double thr, Scratch& scrat
     if (static_cast<size_t>(f) >= edges_.size()) {
         const Disc& d = discs_[f - edges_.size()];
         double limit = point_mode_ ? d.r - tol_ : d.r + thr;
-        return point_segment_distance(d.c, a, b) < limit;
+        return limit > 0 && point_segment_distance2(d.c, a, b) < limit * limit;
     }
     const Edge& e = edges_[f];
-    if (!point_mode_) return segment_segment_distance(a, b, e.a, e.b) < thr;
+    if (!point_mode_) return thr > 0 ? segments_closer_than(a, b, e.a, e.b, thr) : segments_intersect(a, b, e.a, e.b);
     if (segment_segment_distance(a, b, e.a, e.b) > tol_) return false;
     uint32_t& mark = scratch.seen[feature_count() + e.polygon];
     if (mark == scratch.stamp) return false;
