@@ -89,12 +89,19 @@ class Trajectory:
         return float(self.times[-1])
 
     def offset_at(self, t: float) -> Array:
-        """Translation at time ``t >= 0``."""
+        """Translation at time ``t``.
+
+        The format describes motion from time 0 on; before it (``t < 0``, which interval arithmetic
+        can reach, e.g. the start of a forbidden region that began "before" time 0) the obstacle
+        stands at its time-0 placement, offset ``(0, 0)``, rather than moving backwards along its
+        first piece or its tail.
+        """
         times = self.times
+        if t <= times[0]:
+            return np.asarray(self.offsets[0]).copy()
         if t >= times[-1]:
             return np.asarray(self.offsets[-1] + self.tail_velocity * (t - times[-1]))
         i = int(np.searchsorted(times, t, side="right")) - 1
-        i = max(i, 0)
         frac = (t - times[i]) / (times[i + 1] - times[i])
         return np.asarray(self.offsets[i] + frac * (self.offsets[i + 1] - self.offsets[i]))
 

@@ -101,3 +101,29 @@ def test_an_obstacle_parked_on_the_path_for_good_leaves_no_timing() -> None:
     with pytest.raises(NoPath) as err:
         tune_velocity(np.array([[0.0, 0.0], [10.0, 0.0]]), moving_envelopes(env, "box"), 1.0, 1e-9)
     assert err.value.obstacle_id == "cart"
+
+
+def test_a_single_knot_trajectory_before_time_zero_stands_at_its_time_zero_placement() -> None:
+    never_stops = Trajectory.from_velocity((-0.37, -0.29), None)
+    assert np.array_equal(never_stops.offset_at(-1.5), [0.0, 0.0])
+    assert np.allclose(never_stops.offset_at(2.0), [-0.74, -0.58])
+    stops = Trajectory.from_path(np.zeros(2), np.array([[1.0, 0.0]]), 1.0)
+    assert np.array_equal(stops.offset_at(-0.1), [0.0, 0.0])
+    assert np.allclose(stops.offset_at(0.5), [0.5, 0.0])
+
+
+def test_a_never_stopping_mover_near_the_path_plans_instead_of_crashing() -> None:
+    """Issue 11: ``side_step_points`` asked a never-stopping trajectory where it was before 0."""
+    import planner
+    from planner import Workspace
+    from planner.verify import assert_valid
+
+    env = Environment(
+        Robot(0.2, 0.1, 1.0),
+        (0.5, 0.5),
+        (9.5, 9.5),
+        (Obstacle("m", Circle((6.02, 5.52), 0.3), Trajectory.from_velocity((-0.37, -0.29), None)),),
+        Workspace(0.0, 0.0, 10.0, 10.0),
+    )
+    for algorithm in planner.ALGORITHMS:
+        assert_valid(env, planner.plan(env, algorithm=algorithm, time_budget=None))
