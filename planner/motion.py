@@ -1,6 +1,6 @@
 """Moving obstacles' trajectories: piecewise-linear translations in continuous time.
 
-Both motion forms of the format reduce to one :class:`Trajectory`: knot times ``0 = t_0 < t_1 <
+All three motion forms of the format (``velocity``, ``path``, ``trajectory``) reduce to one :class:`Trajectory`: knot times ``0 = t_0 < t_1 <
 ... < t_k``, the translation (offset from the time-0 placement) at each knot, and the velocity
 after the last knot (zero when the obstacle stops there, non-zero for ``velocity`` without
 ``until``). Between knots the offset is linear in time, so the relative motion of a robot moving
@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Array, as_points
+from .errors import InvalidEnvironment
+from .geometry import TOUCH_TOL, Array, as_points
 
 __all__ = ["Trajectory", "Piece"]
 
@@ -80,6 +81,66 @@ class Trajectory:
             offsets.append(target - reference)
             here = target
         return _make(times, offsets, np.zeros(2))
+
+    @staticmethod
+    def from_waypoints(reference: Array, rows: Array) -> Trajectory:
+        """Timed waypoints ``x, y, t`` of the reference point (the format's ``trajectory`` motion).
+
+        Parameters
+        ----------
+        reference:
+            ``(2,)`` where the reference point (the shape's area centroid) is at time 0, metres.
+        rows:
+            ``(k, 3)`` waypoints, ``k >= 1``: times in seconds strictly increasing from exactly 0,
+            the first point at ``reference`` (within the format's 1e-6 m touching tolerance).
+            Between consecutive rows the point moves straight at constant speed (equal points:
+            it stands still); after the last row it stays there. A robot's plan is such a list.
+
+        Raises
+        ------
+        InvalidEnvironment
+            A rule above is broken; ``field`` is ``"trajectory[i]"`` (or ``"trajectory"``), relative
+            to the motion, so a caller that knows the obstacle prefixes its path.
+        """
+        w = np.asarray(rows, dtype=np.float64)
+        if w.ndim != 2 or w.shape[1] != 3 or len(w) == 0:
+            raise InvalidEnvironment("a trajectory is a non-empty list of [x, y, t]", field="trajectory")
+        if not np.isfinite(w).all():
+            raise InvalidEnvironment("trajectory values must be finite", field="trajectory")
+        if w[0, 2] != 0.0:
+            raise InvalidEnvironment(
+                f"a trajectory starts at t = 0, not {w[0, 2]:g}", field="trajectory[0]"
+            )
+        back = np.nonzero(np.diff(w[:, 2]) <= 0)[0]
+        if len(back):
+            i = int(back[0]) + 1
+            raise InvalidEnvironment(
+                f"trajectory times must increase strictly: t = {w[i, 2]:g} after {w[i - 1, 2]:g}",
+                field=f"trajectory[{i}]",
+            )
+        ref = np.asarray(reference, dtype=np.float64).reshape(2)
+        off = float(np.hypot(*(w[0, :2] - ref)))
+        if not off <= TOUCH_TOL:
+            raise InvalidEnvironment(
+                f"a trajectory's first point is where the shape's centroid is at time 0, "
+                f"({ref[0]:.9g}, {ref[1]:.9g}); it is {off:.6g} m away",
+                field="trajectory[0]",
+            )
+        offsets = w[:, :2] - ref
+        offsets[0] = 0.0  # the first point *is* the time-0 placement; drop its rounding
+        return _make(w[:, 2].tolist(), offsets, np.zeros(2))
+
+    def waypoints(self, reference: Array) -> Array:
+        """The reference point's knots as ``(k, 3)`` rows ``x, y, t``: :meth:`from_waypoints`'s inverse.
+
+        Only a trajectory that stops at its last knot is a list of waypoints; one that never stops
+        (``tail_velocity`` non-zero) raises ``ValueError``.
+        """
+        if np.any(self.tail_velocity != 0):
+            raise ValueError("a trajectory that never stops has no last waypoint")
+        rows = np.column_stack([self.offsets + np.asarray(reference, dtype=np.float64), self.times])
+        rows.setflags(write=False)
+        return rows
 
     @property
     def end_time(self) -> float:

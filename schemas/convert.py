@@ -27,12 +27,15 @@ from .environment import (
     PathMotionIn,
     PolygonIn,
     RectangleIn,
+    TrajectoryMotionIn,
 )
 from .plan import PlanDocument
 
 __all__ = [
     "to_environment",
     "to_obstacle",
+    "motion_document",
+    "plan_trajectory",
     "plan_document",
     "plan_from_document",
     "error_document",
@@ -41,8 +44,17 @@ __all__ = [
 ]
 
 
-def to_obstacle(o: ObstacleIn) -> pm.Obstacle:
-    """A planner obstacle from its wire model (motion reduced to a piecewise-linear trajectory)."""
+def to_obstacle(o: ObstacleIn, *, index: int | None = None) -> pm.Obstacle:
+    """A planner obstacle from its wire model (motion reduced to a piecewise-linear trajectory).
+
+    ``index`` is the obstacle's place in ``obstacles``, for the JSON path of a planner error.
+
+    Raises
+    ------
+    planner.InvalidEnvironment
+        A ``trajectory`` whose first point is not the shape's centroid; ``field`` is
+        ``obstacles[index].motion.trajectory[0]``.
+    """
     shape: pm.Shape
     s = o.shape
     if isinstance(s, RectangleIn):
@@ -59,6 +71,18 @@ def to_obstacle(o: ObstacleIn) -> pm.Obstacle:
             trajectory = planner.Trajectory.from_path(
                 shape.centroid, np.asarray(m.path, dtype=np.float64), float(m.speed)
             )
+        elif isinstance(m, TrajectoryMotionIn):
+            try:
+                trajectory = planner.Trajectory.from_waypoints(
+                    shape.centroid, np.asarray(m.trajectory, dtype=np.float64)
+                )
+            except planner.InvalidEnvironment as exc:
+                where = f"obstacles[{index}].motion" if index is not None else "motion"
+                raise planner.InvalidEnvironment(
+                    f"obstacle {o.id!r}: {exc.message}",
+                    obstacle_id=o.id,
+                    field=f"{where}.{exc.field}" if exc.field else where,
+                ) from None
         else:
             trajectory = planner.Trajectory.from_velocity(m.velocity, m.until)
     return pm.Obstacle(o.id, shape, trajectory)
@@ -75,9 +99,46 @@ def to_environment(env: EnvironmentIn) -> pm.Environment:
         robot=pm.Robot(env.robot.radius, env.robot.clearance, env.robot.speed),
         start=(float(env.start[0]), float(env.start[1])),
         goal=(float(env.goal[0]), float(env.goal[1])),
-        obstacles=tuple(to_obstacle(o) for o in env.obstacles),
+        obstacles=tuple(to_obstacle(o, index=i) for i, o in enumerate(env.obstacles)),
         workspace=ws,
     )
+
+
+def motion_document(obstacle: pm.Obstacle) -> dict[str, Any] | None:
+    """The wire motion of a planner obstacle: ``None`` if static, ``{"velocity": ...}`` if it never
+    stops (the only such form), else ``{"trajectory": [[x, y, t], ...]}`` of its centroid — the form
+    every stopping trajectory has, so ``to_obstacle`` of it gives the same trajectory back.
+
+    Raises
+    ------
+    ValueError
+        A trajectory that moves and then never stops: the format has no form for it.
+    """
+    traj = obstacle.trajectory
+    if traj is None:
+        return None
+    if np.any(traj.tail_velocity != 0):
+        if len(traj.times) > 1:
+            raise ValueError(f"obstacle {obstacle.id!r}: the format cannot write this motion")
+        return {"velocity": [float(v) for v in traj.tail_velocity]}
+    rows = traj.waypoints(obstacle.shape.centroid)
+    return {"trajectory": [[float(x), float(y), float(t)] for x, y, t in rows]}
+
+
+def plan_trajectory(plan: pm.Plan) -> dict[str, Any]:
+    """A plan as the ``trajectory`` motion of a disc around the robot's centre (FORMAT.md): how one
+    robot's plan is handed to another planner as a moving obstacle.
+
+    A repeated waypoint (same time) is written once, since trajectory times increase strictly.
+    """
+    rows: list[list[float]] = []
+    for x, y, t in plan.waypoints:
+        row = [float(x), float(y), float(t)]
+        if rows and not row[2] > rows[-1][2]:
+            rows[-1] = row
+        else:
+            rows.append(row)
+    return {"trajectory": rows}
 
 
 def _pt(p: Any) -> list[float]:

@@ -37,6 +37,7 @@ __all__ = [
     "ShapeIn",
     "VelocityMotionIn",
     "PathMotionIn",
+    "TrajectoryMotionIn",
     "MotionIn",
     "ObstacleIn",
     "PlannerOptionsIn",
@@ -149,27 +150,65 @@ class PathMotionIn(BaseModel):
     speed: Speed
 
 
+Time = Annotated[float, Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+TimedPoint = Annotated[tuple[Coordinate, Coordinate, Time], Field(description="[x, y, t] in metres, seconds")]
+
+
+class TrajectoryMotionIn(BaseModel):
+    """Timed waypoints of the shape's area centroid: ``t`` strictly increasing from 0, the first point
+    where the centroid is at time 0; straight at constant speed between rows, then it stays.
+
+    That the first point is the centroid is geometry, checked when the obstacle is built (a planner
+    error naming ``obstacles[i].motion.trajectory[0]``).
+    """
+
+    model_config = _strict
+    trajectory: list[TimedPoint] = Field(min_length=1, max_length=DEFAULT_LIMITS.max_path_points)
+
+    @field_validator("trajectory")
+    @classmethod
+    def _times(cls, rows: list[tuple[float, float, float]]) -> list[tuple[float, float, float]]:
+        if rows[0][2] != 0:
+            raise ValueError(f"trajectory[0] is at t = {rows[0][2]:g}; a trajectory starts at t = 0")
+        for i in range(1, len(rows)):
+            if not rows[i][2] > rows[i - 1][2]:
+                raise ValueError(
+                    f"trajectory[{i}] is at t = {rows[i][2]:g}, not after t = {rows[i - 1][2]:g}: "
+                    "times must increase strictly"
+                )
+        return rows
+
+
+_MOTION_KEYS = (("trajectory", "trajectory"), ("path", "path"), ("velocity", "velocity"))
+
+
 def _motion_kind(value: Any) -> str | None:
     """The motion form by its key, so an error names the one form the client meant."""
     if isinstance(value, dict):
-        return "path" if "path" in value else "velocity" if "velocity" in value else None
+        return next((tag for key, tag in _MOTION_KEYS if key in value), None)
+    if isinstance(value, TrajectoryMotionIn):
+        return "trajectory"
     if isinstance(value, PathMotionIn):
         return "path"
     return "velocity" if isinstance(value, VelocityMotionIn) else None
 
 
 MotionIn = Annotated[
-    Annotated[VelocityMotionIn, Tag("velocity")] | Annotated[PathMotionIn, Tag("path")],
+    Annotated[VelocityMotionIn, Tag("velocity")]
+    | Annotated[PathMotionIn, Tag("path")]
+    | Annotated[TrajectoryMotionIn, Tag("trajectory")],
     Discriminator(
         _motion_kind,
         custom_error_type="invalid_motion",
-        custom_error_message="motion needs either 'velocity' (with optional 'until') or 'path' and 'speed'",
+        custom_error_message=(
+            "motion needs 'velocity' (with optional 'until'), 'path' and 'speed', or 'trajectory'"
+        ),
     ),
 ]
 
 UNION_TAGS: dict[str, frozenset[str]] = {
     "shape": frozenset({"rectangle", "circle", "polygon"}),
-    "motion": frozenset({"velocity", "path"}),
+    "motion": frozenset({"velocity", "path", "trajectory"}),
 }
 """The tagged unions by key, with their tags. Pydantic puts the tag into an error's location
 (``obstacles.0.shape.circle.radius``); :func:`schemas.convert.json_path` drops it again."""

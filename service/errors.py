@@ -114,7 +114,7 @@ HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
 # pydantic error types that mean "too many items": a size limit, so 413 rather than 422, where they
 # concern the parts that make an environment expensive.
 _SIZE_ERRORS = frozenset({"too_long"})
-_SIZED_KEYS = frozenset({"obstacles", "points", "path", "requests"})
+_SIZED_KEYS = frozenset({"obstacles", "points", "path", "trajectory", "requests"})
 
 
 def lookup(exc: BaseException) -> ErrorKind:

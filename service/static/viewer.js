@@ -148,6 +148,13 @@
       }
       return { times, offsets, tail: [0, 0] };
     }
+    if (Array.isArray(m.trajectory) && m.trajectory.length > 0) {
+      // Timed waypoints of the centroid, the first one at the centroid at t = 0.
+      const ref = centroid(obstacle.shape);
+      const rows = m.trajectory.filter((r) => Array.isArray(r) && r.length === 3 && r.every(isNum));
+      if (rows.length === 0) return null;
+      return { times: rows.map((r) => r[2]), offsets: rows.map((r) => [r[0] - ref[0], r[1] - ref[1]]), tail: [0, 0] };
+    }
     if (isPt(m.velocity)) {
       const [vx, vy] = m.velocity;
       if (m.until === undefined || m.until === null) return { times: [0], offsets: [[0, 0]], tail: [vx, vy] };
@@ -160,6 +167,7 @@
   function offsetAt(traj, t) {
     const { times, offsets, tail } = traj;
     const k = times.length - 1;
+    if (t <= times[0]) return [offsets[0][0], offsets[0][1]];
     if (t >= times[k]) return [offsets[k][0] + tail[0] * (t - times[k]), offsets[k][1] + tail[1] * (t - times[k])];
     let i = 0;
     while (times[i + 1] <= t) i++;

@@ -56,7 +56,7 @@ def test_union_tags_are_the_models_tags() -> None:
         typing.get_args(m.model_fields["type"].annotation)[0] for m in (RectangleIn, CircleIn, PolygonIn)
     }
     assert UNION_TAGS["shape"] == shape_tags
-    assert UNION_TAGS["motion"] == {"velocity", "path"}
+    assert UNION_TAGS["motion"] == {"velocity", "path", "trajectory"}
 
 
 def _set(*path: str | int, value: Any) -> Mutation:
@@ -142,3 +142,80 @@ def test_batch_items_stay_raw_and_are_documented_as_plan_requests() -> None:
     assert set(schema["$defs"]["PlanRequest"]["required"]) == {"robot", "start", "goal"}
     with pytest.raises(ValidationError):
         BatchRequest.model_validate({"requests": []})
+
+
+def _with_trajectory(rows: Any) -> dict[str, Any]:
+    doc = copy.deepcopy(BASE)
+    doc["obstacles"][3]["motion"] = {"trajectory": rows}
+    return doc
+
+
+@pytest.mark.parametrize(
+    ("rows", "field"),
+    [
+        ([], "obstacles[3].motion.trajectory"),
+        ([[3, 3, 1], [3, 5, 2]], "obstacles[3].motion.trajectory"),  # does not start at t = 0
+        ([[3, 3, 0], [3, 5, 2], [3, 4, 2]], "obstacles[3].motion.trajectory"),  # t not increasing
+        ([[3, 3, 0], [3, 5, -1]], "obstacles[3].motion.trajectory[1][2]"),
+        ([[3, 3, 0], [3, 5]], "obstacles[3].motion.trajectory[1][2]"),  # the missing time
+        ([[3, 3, 0], [3, float("nan"), 1]], "obstacles[3].motion.trajectory[1][1]"),
+    ],
+)
+def test_a_malformed_trajectory_is_named_by_its_json_path(rows: Any, field: str) -> None:
+    with pytest.raises(ValidationError) as caught:
+        PlanRequest.model_validate(_with_trajectory(rows))
+    assert json_path(caught.value.errors()[0]["loc"]) == field
+
+
+def test_a_trajectory_not_starting_at_the_centroid_is_a_planner_error_naming_its_first_row() -> None:
+    import planner
+    from schemas.convert import to_environment
+
+    request = PlanRequest.model_validate(_with_trajectory([[3.5, 3, 0], [3, 5, 2]]))
+    with pytest.raises(planner.InvalidEnvironment) as caught:
+        to_environment(request)
+    assert caught.value.field == "obstacles[3].motion.trajectory[0]"
+    assert caught.value.obstacle_id == "cart"
+
+
+def test_trajectory_motion_round_trips_through_the_wire() -> None:
+    import numpy as np
+
+    from schemas.convert import motion_document, to_environment
+    from schemas.environment import TrajectoryMotionIn
+
+    rows = [[3, 3, 0], [3, 5, 2], [3, 5, 4], [4, 5, 5]]
+    request = PlanRequest.model_validate(_with_trajectory(rows))
+    assert isinstance(request.obstacles[3].motion, TrajectoryMotionIn)
+    env = to_environment(request)
+    cart = env.obstacles[3]
+    assert cart.trajectory is not None
+    assert np.allclose(cart.trajectory.offset_at(1.0), [0, 1])
+    assert np.allclose(cart.trajectory.offset_at(3.0), [0, 2])  # standing still
+    assert np.allclose(cart.trajectory.offset_at(99.0), [1, 2])  # stays at the last point
+    assert motion_document(cart) == {"trajectory": [[float(v) for v in r] for r in rows]}
+    again = PlanRequest.model_validate({**request.model_dump(), "obstacles": [request.obstacles[3].model_dump()]})
+    assert again.obstacles[0] == request.obstacles[3]
+    assert motion_document(env.obstacles[4]) == {
+        "trajectory": [[5.0, 3.0, 0.0], [4.0, 3.0, 10.0]]
+    }  # a stopping velocity is a two-row trajectory
+    assert motion_document(env.obstacles[0]) is None
+
+
+def test_a_plans_waypoints_go_back_on_the_wire_as_a_trajectory_motion() -> None:
+    import planner
+    from planner.verify import assert_valid
+    from schemas.convert import plan_trajectory, to_environment
+
+    one = {"robot": {"radius": 0.3, "speed": 1}, "start": [5, 0], "goal": [5, 10]}
+    first = planner.plan(to_environment(PlanRequest.model_validate(one)))
+    other = {
+        "robot": {"radius": 0.3, "clearance": 0.1, "speed": 1},
+        "start": [0, 5],
+        "goal": [10, 5],
+        "obstacles": [
+            {"id": "r1", "shape": {"type": "circle", "center": [5, 0], "radius": 0.3}, "motion": plan_trajectory(first)}
+        ],
+    }
+    env = to_environment(PlanRequest.model_validate(other))
+    assert_valid(env, planner.plan(env))
