@@ -16,7 +16,15 @@ import time
 
 from .budget import Budget
 from .checks import check_environment
-from .errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
+from .errors import (
+    BudgetExceeded,
+    GoalBlocked,
+    InvalidEnvironment,
+    NoPath,
+    PlannerError,
+    SearchCapReached,
+    StartBlocked,
+)
 from .model import (
     Alternative,
     Circle,
@@ -55,6 +63,7 @@ __all__ = [
     "Point",
     "Polygon",
     "Robot",
+    "SearchCapReached",
     "Segment",
     "StartBlocked",
     "Trajectory",

@@ -8,8 +8,16 @@ parsing messages. ``code`` is the stable machine-readable name used on the wire.
     ├── InvalidEnvironment   code "invalid"        the description breaks the format's rules
     ├── StartBlocked         code "start_blocked"  start closer than radius+clearance to an obstacle
     ├── GoalBlocked          code "goal_blocked"   goal closer than that to a static obstacle
-    ├── NoPath               code "no_path"        valid environment, no plan found
+    ├── NoPath               code "no_path"        valid environment, the search space exhausted
     └── BudgetExceeded       code "timeout"        the planning time budget ran out
+        └── SearchCapReached code "timeout"        a search hit its work cap (expansions) first
+
+``no_path`` is an answer: the planner looked everywhere it looks and found nothing, so asking again
+with more time gives the same answer. ``timeout`` (either class) is the absence of one: the search
+stopped before it was done — by the clock (:class:`BudgetExceeded`) or by a machine-independent
+cap on its work (:class:`SearchCapReached`, which says in ``message`` what was tried) — and a plan
+may exist. A planner with a valid plan in hand when a cap stops a refinement returns that plan
+instead (its ``lower_bound`` tells how far from proven earliest it may be).
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ __all__ = [
     "GoalBlocked",
     "NoPath",
     "BudgetExceeded",
+    "SearchCapReached",
 ]
 
 
@@ -85,5 +94,16 @@ class NoPath(PlannerError):
 
 class BudgetExceeded(PlannerError):
     """The planning time budget ran out before a plan was found."""
+
+    code = "timeout"
+
+
+class SearchCapReached(BudgetExceeded):
+    """A search stopped at its work cap (e.g. safe-interval expansions) before it was exhausted.
+
+    Not a proof that no plan exists — unlike :class:`NoPath`. ``code`` is ``"timeout"``, as for
+    the time budget, since for a client both mean "stopped before done"; the class (and the
+    message, which names the cap) tells them apart.
+    """
 
     code = "timeout"

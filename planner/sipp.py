@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .budget import Budget
-from .errors import BudgetExceeded, NoPath
+from .errors import BudgetExceeded, NoPath, SearchCapReached
 from .geometry import Array, polyline_length, tolerance
 from .model import Environment, Plan, Wait
 from .regions import MovingEnvelope, leg_regions, moving_envelopes
@@ -52,8 +52,9 @@ from .timing import (
 __all__ = ["plan_timed", "safe_interval_search", "side_step_points"]
 
 MAX_EXPANSIONS = 2000
-"""Expansions after which the search gives up with NoPath: a bound on work that does not depend on
-the machine's speed, so an exhausted search is an answer, not a timeout."""
+"""Expansions after which the search gives up with :class:`~planner.errors.SearchCapReached`: a
+bound on work that does not depend on the machine's speed. Giving up is not a proof, so it is never
+reported as ``NoPath`` (which the search raises only when its open list runs empty)."""
 
 SEARCH_SHARE = 0.5
 """Share of the remaining budget the safe-interval search may use once velocity tuning has a plan."""
@@ -136,7 +137,12 @@ def safe_interval_search(
 
     Raises
     ------
-    NoPath, BudgetExceeded
+    NoPath
+        The open list ran empty: no timed path over this graph (a proof within the graph).
+    SearchCapReached
+        :data:`MAX_EXPANSIONS` expansions without reaching the goal (no proof either way).
+    BudgetExceeded
+        The time budget ran out.
     """
     speed = env.robot.speed
     start = np.asarray(env.start, dtype=np.float64)
@@ -180,7 +186,10 @@ def safe_interval_search(
             )
         expansions += 1
         if expansions > MAX_EXPANSIONS:
-            raise NoPath(f"no timed path found within {MAX_EXPANSIONS} safe-interval expansions")
+            raise SearchCapReached(
+                f"the safe-interval search stopped after {MAX_EXPANSIONS} expansions over "
+                f"{len(graph.points)} graph vertices without reaching the goal; a plan may exist"
+            )
         latest = safe(i)[k][1]
         for j in graph.neighbours(i):
             budget.check()
@@ -245,6 +254,7 @@ def plan_timed(
     out_stats = dict(stats or {})
     lower = polyline_length(path) / speed
     candidates: list[tuple[Array, tuple[Wait, ...], str]] = []
+    gave_up: BudgetExceeded | None = None
     try:
         rows, waits = tune_velocity(path, movers, speed, tol, budget=budget)
         candidates.append((rows, waits, "velocity_tuning"))
@@ -263,11 +273,16 @@ def plan_timed(
             out_stats.update(sipp_stats)
         except NoPath:
             pass
+        except SearchCapReached as exc:
+            gave_up = exc
+            out_stats["sipp_capped"] = 1
         except BudgetExceeded:
             if not candidates:
                 raise
             out_stats["sipp_timed_out"] = 1
     if not candidates:
+        if gave_up is not None:
+            raise gave_up  # the search stopped short: "no path" would be a claim it cannot make
         raise NoPath("no plan avoids the moving obstacles")
     rows, waits, layer = min(candidates, key=lambda c: float(c[0][-1, 2]))
     out_stats["layer_sipp"] = int(layer == "safe_interval_search")

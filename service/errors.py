@@ -87,6 +87,8 @@ ERROR_TABLE: Mapping[type[BaseException], ErrorKind] = MappingProxyType(
         # A valid environment without a plan is an answer, not a client fault.
         planner.NoPath: ErrorKind(200, "no_path"),
         planner.BudgetExceeded: ErrorKind(503, "timeout"),
+        # A search that stopped at its work cap proved nothing: not "no_path", a timeout.
+        planner.SearchCapReached: ErrorKind(503, "timeout"),
         # A PlannerError subclass nobody has mapped yet is the server's problem, not the client's.
         planner.PlannerError: ErrorKind(500, "internal"),
         MalformedBody: ErrorKind(422, "invalid"),

@@ -127,3 +127,24 @@ def test_a_never_stopping_mover_near_the_path_plans_instead_of_crashing() -> Non
     )
     for algorithm in planner.ALGORITHMS:
         assert_valid(env, planner.plan(env, algorithm=algorithm, time_budget=None))
+
+
+def _parked_for_good() -> Environment:
+    """A cart parks on the straight path for good: velocity tuning has no timing, a detour does."""
+    parked = Obstacle("cart", rectangle((4.5, 3.0), (5.5, 4.0)), Trajectory.from_velocity((0.0, -1.0), 3.5))
+    return Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (parked,))
+
+
+def test_a_capped_safe_interval_search_says_it_gave_up_not_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner
+    import planner.sipp
+    from planner.verify import assert_valid
+
+    env = _parked_for_good()
+    assert_valid(env, planner.plan(env, time_budget=None))  # reachable
+    monkeypatch.setattr(planner.sipp, "MAX_EXPANSIONS", 0)
+    with pytest.raises(planner.SearchCapReached) as err:
+        planner.plan(env, time_budget=None)
+    assert err.value.code == "timeout"
+    assert not isinstance(err.value, planner.NoPath)
+    assert "expansions" in err.value.message

@@ -38,6 +38,7 @@ def test_every_code_of_the_table_is_a_documented_wire_code() -> None:
         planner.GoalBlocked,
         planner.NoPath,
         planner.BudgetExceeded,
+        planner.SearchCapReached,
     ],
 )
 def test_planner_errors_keep_their_own_code(cls: type[planner.PlannerError]) -> None:
@@ -52,6 +53,7 @@ def test_planner_errors_keep_their_own_code(cls: type[planner.PlannerError]) -> 
         (planner.GoalBlocked("x"), 422, "goal_blocked"),
         (planner.NoPath("x"), 200, "no_path"),
         (planner.BudgetExceeded("x"), 503, "timeout"),
+        (planner.SearchCapReached("x"), 503, "timeout"),
         (MalformedBody("x"), 422, "invalid"),
         (InvalidRequest("x"), 422, "invalid"),
         (TooLarge("x"), 413, "too_large"),
