@@ -40,6 +40,7 @@ from .model import (
     polygon,
     rectangle,
 )
+from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .motion import Trajectory
 
 __all__ = [
@@ -94,6 +95,8 @@ class Prepared:
     algorithm: str
     envelope: str
     static_map: object
+    origin: tuple[float, float] = (0.0, 0.0)
+    """The local frame the map was prepared in (:func:`planner.frame.frame_origin`)."""
 
 
 def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
@@ -133,10 +136,12 @@ def prepare(
     """
     algorithm, envelope = _names(algorithm, envelope)
     check_environment(env)
+    origin = frame_origin(env)
+    env = to_local(env, origin)
     if algorithm == "direction":
         from .direction import prepare_direction
 
-        return Prepared(algorithm, envelope, prepare_direction(env))
+        return Prepared(algorithm, envelope, prepare_direction(env), origin)
     from .visibility import prepare as prepare_visibility
 
     static_map = prepare_visibility(
@@ -146,7 +151,7 @@ def prepare(
         workspace=env.workspace,
         budget=Budget(time_budget),
     )
-    return Prepared(algorithm, envelope, static_map)
+    return Prepared(algorithm, envelope, static_map, origin)
 
 
 def plan(
@@ -195,15 +200,23 @@ def plan(
     check_environment(env)
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
-    if algorithm == "direction":
-        from .direction import BoxMap, plan_direction
+    # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.
+    origin = prepared.origin if prepared is not None else frame_origin(env)
+    local = to_local(env, origin)
+    try:
+        if algorithm == "direction":
+            from .direction import BoxMap, plan_direction
 
-        assert static_map is None or isinstance(static_map, BoxMap)
-        result = plan_direction(env, envelope=envelope, budget=budget, static_map=static_map)
-    else:
-        from .visibility import StaticMap, plan_visibility
+            assert static_map is None or isinstance(static_map, BoxMap)
+            result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)
+        else:
+            from .visibility import StaticMap, plan_visibility
 
-        assert static_map is None or isinstance(static_map, StaticMap)
-        result = plan_visibility(env, envelope=envelope, budget=budget, static_map=static_map)
+            assert static_map is None or isinstance(static_map, StaticMap)
+            result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)
+    except PlannerError as exc:
+        error_to_global(exc, origin)
+        raise
+    result = plan_to_global(result, origin, env)
     elapsed = (time.perf_counter() - started) * 1000.0
     return dataclasses.replace(result, compute_ms=elapsed)

@@ -9,7 +9,8 @@ One named tolerance, :func:`tolerance`, scaled by the scene's extent,
 ``REL_TOL * max(1, extent)``, and capped at a tenth of the format's touching tolerance of 1e-6 m
 (:data:`TOUCH_TOL`), so that what a planner lets pass as "touching" always stays valid for the
 verifier. Coordinates of 1e5 m keep about 1e-11 m of absolute precision in float64, so the capped
-1e-7 m there is still far above rounding noise.
+1e-7 m there is still far above rounding noise; beyond about 1e8 m the tolerance is floored at four
+units in the last place.
 """
 
 from __future__ import annotations
@@ -52,8 +53,14 @@ still counts as touching. Only the verifier uses it; planners aim for exact clea
 
 
 def tolerance(extent: float) -> float:
-    """The planners' absolute tolerance for a scene whose coordinates reach ``extent`` metres."""
-    return min(REL_TOL * max(1.0, float(extent)), 0.1 * TOUCH_TOL)
+    """The planners' absolute tolerance for a scene whose coordinates reach ``extent`` metres.
+
+    Never below four units in the last place of ``extent``: beyond about 1e8 m float64 resolves less
+    than the capped 1e-7 m, and a tolerance below the resolution is none (``planner.plan`` moves such
+    scenes to a local frame first, see :mod:`planner.frame`; this floor protects direct callers).
+    """
+    e = abs(float(extent))
+    return max(min(REL_TOL * max(1.0, e), 0.1 * TOUCH_TOL), 4.0 * float(np.spacing(e)))
 
 
 def as_points(values: Iterable[Iterable[float]] | Array) -> Array:

@@ -148,3 +148,44 @@ def test_a_capped_safe_interval_search_says_it_gave_up_not_no_path(monkeypatch: 
     assert err.value.code == "timeout"
     assert not isinstance(err.value, planner.NoPath)
     assert "expansions" in err.value.message
+
+
+@pytest.mark.parametrize("algorithm", ["visibility", "direction"])
+def test_a_tiny_scene_offset_to_6e8_plans_like_the_original(algorithm: str) -> None:
+    """Issue 11: at 6e8 m float64 resolves 1.2e-7 m, more than the static map's tolerance."""
+    import planner
+    from planner import Workspace
+    from planner.verify import assert_valid
+
+    def scene(off: float) -> Environment:
+        o = np.array([off, off])
+        obstacles = (
+            Obstacle("box", rectangle(tuple(o + [4, -1]), tuple(o + [5, 1]))),
+            Obstacle("m", Circle(o + [7, 3], 0.3), Trajectory.from_velocity((0.0, -1.0), None)),
+        )
+        ws = Workspace(*(o + [-1, -3]), *(o + [11, 5]))
+        return Environment(Robot(0.2, 0.1, 1.0), tuple(o + [0, 0]), tuple(o + [10, 0]), obstacles, ws)
+
+    near, far = scene(0.0), scene(6e8)
+    want = planner.plan(near, algorithm=algorithm, time_budget=None)
+    got = planner.plan(far, algorithm=algorithm, time_budget=None)
+    assert_valid(far, got)
+    assert tuple(got.waypoints[0, :2]) == far.start and tuple(got.waypoints[-1, :2]) == far.goal
+    assert got.duration == pytest.approx(want.duration, abs=1e-6)
+    assert got.length == pytest.approx(want.length, abs=1e-6)
+    prepared = planner.prepare(far, algorithm=algorithm)
+    again = planner.plan(far, algorithm=algorithm, time_budget=None, prepared=prepared)
+    assert np.array_equal(again.waypoints, got.waypoints)
+
+
+def test_errors_found_in_the_local_frame_name_points_in_the_callers() -> None:
+    import planner
+    from planner import Workspace
+
+    o = np.array([6e8, 6e8])
+    wall = Obstacle("wall", rectangle(tuple(o + [4, -3]), tuple(o + [5, 3])))
+    env = Environment(ROBOT, tuple(o + [0, 0]), tuple(o + [10, 0]), (wall,), Workspace(*(o - 3), *(o + [13, 3])))
+    with pytest.raises(planner.NoPath) as err:
+        planner.plan(env, algorithm="direction", time_budget=None)
+    if err.value.point is not None:
+        assert np.hypot(*(np.asarray(err.value.point) - o)) < 100
