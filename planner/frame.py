@@ -67,7 +67,9 @@ def to_local(env: Environment, origin: tuple[float, float]) -> Environment:
         obstacles=tuple(Obstacle(o.id, _shape(o.shape, c), o.trajectory) for o in env.obstacles),
         workspace=None
         if ws is None
-        else Workspace(ws.min_x - origin[0], ws.min_y - origin[1], ws.max_x - origin[0], ws.max_y - origin[1]),
+        else Workspace(
+            ws.min_x - origin[0], ws.min_y - origin[1], ws.max_x - origin[0], ws.max_y - origin[1]
+        ),
     )
 
 
@@ -104,4 +106,3 @@ def error_to_global(exc: PlannerError, origin: tuple[float, float]) -> PlannerEr
     if origin != (0.0, 0.0) and exc.point is not None:
         exc.point = _pt(exc.point, origin)
     return exc
-

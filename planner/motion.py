@@ -1,11 +1,12 @@
 """Moving obstacles' trajectories: piecewise-linear translations in continuous time.
 
-All three motion forms of the format (``velocity``, ``path``, ``trajectory``) reduce to one :class:`Trajectory`: knot times ``0 = t_0 < t_1 <
-... < t_k``, the translation (offset from the time-0 placement) at each knot, and the velocity
-after the last knot (zero when the obstacle stops there, non-zero for ``velocity`` without
-``until``). Between knots the offset is linear in time, so the relative motion of a robot moving
-straight at constant speed and an obstacle is linear on every piece — which is what lets the
-planners and the verifier compute clearances exactly instead of sampling.
+All three motion forms of the format (``velocity``, ``path``, ``trajectory``) reduce to one
+:class:`Trajectory`: knot times ``0 = t_0 < t_1 < ... < t_k``, the translation (offset from the
+time-0 placement) at each knot, and the velocity after the last knot (zero when the obstacle stops
+there, non-zero for ``velocity`` without ``until``). Between knots the offset is linear in time, so
+the relative motion of a robot moving straight at constant speed and an obstacle is linear on every
+piece — which is what lets the planners and the verifier compute clearances exactly instead of
+sampling.
 """
 
 from __future__ import annotations
@@ -108,9 +109,7 @@ class Trajectory:
         if not np.isfinite(w).all():
             raise InvalidEnvironment("trajectory values must be finite", field="trajectory")
         if w[0, 2] != 0.0:
-            raise InvalidEnvironment(
-                f"a trajectory starts at t = 0, not {w[0, 2]:g}", field="trajectory[0]"
-            )
+            raise InvalidEnvironment(f"a trajectory starts at t = 0, not {w[0, 2]:g}", field="trajectory[0]")
         back = np.nonzero(np.diff(w[:, 2]) <= 0)[0]
         if len(back):
             i = int(back[0]) + 1

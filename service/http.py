@@ -89,8 +89,9 @@ def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
         413: "body, environment or batch beyond this server's limits (`too_large`)",
         422: "malformed request (`invalid`, with `field`), or `start_blocked` / `goal_blocked`",
         500: "a bug (`internal`); never expected, logged by the server",
-        503: "the search stopped before it was done (`timeout`: the time budget ran out, or a search hit "
-        "its work cap — no proof that no plan exists, unlike `no_path`), or the server is busy (`overloaded`)",
+        503: "the search stopped before it was done (`timeout`: the time budget ran out, or a search "
+        "hit its work cap — no proof that no plan exists, unlike `no_path`), or the server is busy "
+        "(`overloaded`)",
     }
     return {s: {"model": ErrorDocument, "description": descriptions[s]} for s in statuses}
 

@@ -184,7 +184,9 @@ def test_errors_found_in_the_local_frame_name_points_in_the_callers() -> None:
 
     o = np.array([6e8, 6e8])
     wall = Obstacle("wall", rectangle(tuple(o + [4, -3]), tuple(o + [5, 3])))
-    env = Environment(ROBOT, tuple(o + [0, 0]), tuple(o + [10, 0]), (wall,), Workspace(*(o - 3), *(o + [13, 3])))
+    env = Environment(
+        ROBOT, tuple(o + [0, 0]), tuple(o + [10, 0]), (wall,), Workspace(*(o - 3), *(o + [13, 3]))
+    )
     with pytest.raises(planner.NoPath) as err:
         planner.plan(env, algorithm="direction", time_budget=None)
     if err.value.point is not None:

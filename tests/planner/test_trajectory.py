@@ -14,7 +14,9 @@ BOX = Workspace(-1.0, -4.0, 11.0, 14.0)
 
 
 def test_from_waypoints_is_piecewise_linear_stands_still_and_stays_at_the_end() -> None:
-    t = Trajectory.from_waypoints(np.array([1.0, 1.0]), np.array([[1, 1, 0], [3, 1, 2], [3, 1, 5], [3, 4, 8]]))
+    t = Trajectory.from_waypoints(
+        np.array([1.0, 1.0]), np.array([[1, 1, 0], [3, 1, 2], [3, 1, 5], [3, 4, 8]])
+    )
     assert np.allclose(t.offset_at(1.0), [1, 0])
     assert np.allclose(t.offset_at(4.0), [2, 0])
     assert np.allclose(t.offset_at(6.5), [2, 1.5])

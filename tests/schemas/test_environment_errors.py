@@ -194,7 +194,9 @@ def test_trajectory_motion_round_trips_through_the_wire() -> None:
     assert np.allclose(cart.trajectory.offset_at(3.0), [0, 2])  # standing still
     assert np.allclose(cart.trajectory.offset_at(99.0), [1, 2])  # stays at the last point
     assert motion_document(cart) == {"trajectory": [[float(v) for v in r] for r in rows]}
-    again = PlanRequest.model_validate({**request.model_dump(), "obstacles": [request.obstacles[3].model_dump()]})
+    again = PlanRequest.model_validate(
+        {**request.model_dump(), "obstacles": [request.obstacles[3].model_dump()]}
+    )
     assert again.obstacles[0] == request.obstacles[3]
     assert motion_document(env.obstacles[4]) == {
         "trajectory": [[5.0, 3.0, 0.0], [4.0, 3.0, 10.0]]
@@ -214,7 +216,11 @@ def test_a_plans_waypoints_go_back_on_the_wire_as_a_trajectory_motion() -> None:
         "start": [0, 5],
         "goal": [10, 5],
         "obstacles": [
-            {"id": "r1", "shape": {"type": "circle", "center": [5, 0], "radius": 0.3}, "motion": plan_trajectory(first)}
+            {
+                "id": "r1",
+                "shape": {"type": "circle", "center": [5, 0], "radius": 0.3},
+                "motion": plan_trajectory(first),
+            }
         ],
     }
     env = to_environment(PlanRequest.model_validate(other))
