@@ -7,6 +7,13 @@ geometry is checked here and raised as a typed error naming the obstacle and the
 - every polygon is simple (no self-intersection) with a non-zero area;
 - the start keeps ``radius + clearance`` from every obstacle at time 0 (``StartBlocked``), the goal
   from every *static* obstacle (``GoalBlocked``); the format's 1e-6 m touching tolerance applies.
+
+"Blocked" is measured with the *signed* distance to an obstacle (negative inside, minus the depth
+to its boundary): a point is blocked when it is strictly closer than ``radius + clearance`` by more
+than the touching tolerance. For a robot of size ``s >= 1e-6`` m that is the plain distance rule;
+for a point robot (``s = 0``, and any ``s`` below the tolerance, which behaves like one) it means
+strictly inside an obstacle's interior, deeper than the tolerance — so a start or goal on an edge or
+a vertex is not blocked.
 """
 
 from __future__ import annotations
@@ -21,6 +28,10 @@ from .model import Circle, Environment, Polygon
 __all__ = ["check_environment"]
 
 
+def _how_far(signed: float) -> str:
+    return f"{signed:.6g} m from" if signed >= 0 else f"{-signed:.6g} m deep inside"
+
+
 def check_environment(env: Environment) -> None:
     """Raise the first problem found in ``env``; return ``None`` when it can be planned in.
 
@@ -29,8 +40,8 @@ def check_environment(env: Environment) -> None:
     InvalidEnvironment, StartBlocked, GoalBlocked
     """
     robot = env.robot
-    if not (robot.radius > 0 and robot.clearance >= 0 and robot.speed > 0):
-        raise InvalidEnvironment("robot radius and speed must be > 0, clearance >= 0", field="robot")
+    if not (robot.radius >= 0 and robot.clearance >= 0 and robot.speed > 0):
+        raise InvalidEnvironment("robot speed must be > 0, radius and clearance >= 0", field="robot")
     ws = env.workspace
     if ws is not None:
         if not (ws.min_x < ws.max_x and ws.min_y < ws.max_y):
@@ -65,21 +76,28 @@ def check_environment(env: Environment) -> None:
     limit = robot.safety - TOUCH_TOL
     distances = np.empty((len(env.obstacles), 2))
     points = shapely.points([env.start, env.goal])
+    # Signed distances: outside, the distance; inside, minus the distance to the boundary.
     if polygons:
         idx = [i for i, _ in polygons]
-        distances[idx] = shapely.distance(rings[:, None], points[None, :])
+        assert rings is not None
+        depth = shapely.distance(shapely.boundary(rings)[:, None], points[None, :])
+        inside = shapely.contains_xy(
+            rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
+        )
+        distances[idx] = np.where(inside, -depth, depth)
     if circles:
         idx = [i for i, _ in circles]
         centres = np.array([o.shape.center for _, o in circles])
         radii = np.array([o.shape.radius for _, o in circles])
         ends = np.array([env.start, env.goal], dtype=np.float64)
-        gap = np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]
-        distances[idx] = np.maximum(gap, 0.0)
+        distances[idx] = (
+            np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]
+        )
     for k, obstacle in enumerate(env.obstacles):
         d = float(distances[k, 0])
         if d < limit:
             raise StartBlocked(
-                f"start is {d:.6g} m from obstacle {obstacle.id!r}, closer than "
+                f"start is {_how_far(d)} obstacle {obstacle.id!r}, closer than "
                 f"radius + clearance = {robot.safety:g} m",
                 obstacle_id=obstacle.id,
                 point=env.start,
@@ -89,7 +107,7 @@ def check_environment(env: Environment) -> None:
         d = float(distances[k, 1])
         if d < limit and not obstacle.is_moving:
             raise GoalBlocked(
-                f"goal is {d:.6g} m from obstacle {obstacle.id!r}, closer than "
+                f"goal is {_how_far(d)} obstacle {obstacle.id!r}, closer than "
                 f"radius + clearance = {robot.safety:g} m",
                 obstacle_id=obstacle.id,
                 point=env.goal,

@@ -34,7 +34,15 @@ Tolerance
 ---------
 A clearance counts as violated when it falls short of ``radius + clearance`` by more than ``tol``
 (default :data:`~planner.geometry.TOUCH_TOL`, the format's 1e-6 m touching tolerance): touching is
-allowed. Start and goal must match within :func:`~planner.geometry.tolerance` of the scene's extent
+allowed. Distances are *signed* (minus the depth inside an obstacle) where it matters: for a point
+robot (``radius + clearance = 0``, and any size below ``tol``, which behaves like one) a distance of
+0 — a plan starting on an edge, running along it, passing a corner two obstacles share — is valid,
+and a leg is a collision only when it enters an obstacle's interior deeper than ``tol`` minus the
+size. The depth is measured by cutting the relative trace at every boundary contact and at the feet
+of the obstacle's vertices and testing the points and midpoints for strict interior
+(:meth:`_Shapes.depth`); moving obstacles alike, on their relative traces.
+
+Start and goal must match within :func:`~planner.geometry.tolerance` of the scene's extent
 (1e-9 relative), and so must "the same position" of a wait. A move's speed must equal robot speed
 within 1e-6 relative; its length may also be off by the geometric tolerance, which absorbs the
 rounding of the times of very short legs.
@@ -346,6 +354,38 @@ class _Shapes:
             d[poly] = np.where(inside, 0.0, near)
         return d
 
+    def depth(self, j: int, r0: Array, r1: Array) -> float:
+        """How deep the segment ``r0 r1`` reaches into the interior of shape ``j`` (0 if it never
+        enters; boundary contacts are depth 0). Used where a zero distance is allowed (point robots).
+
+        A circle: exactly. A polygon: the segment is cut at every parameter where it meets an edge
+        and at the feet of all vertices; the depth is the largest distance to the boundary of a
+        piece's midpoint that lies inside (a lower bound of the true depth, exact where the deepest
+        point is a midpoint, e.g. a segment crossing a convex polygon).
+        """
+        if self.is_circle[j]:
+            return max(float(self.radius[j] - point_segment_distance(self.centre[j], r0, r1)), 0.0)
+        sl = slice(int(self.first[j]), int(self.first[j] + self.count[j]))
+        a, b = self.a[sl], self.b[sl]
+        u = r1 - r0
+        uu = float(u @ u)
+        if uu == 0.0:
+            points = r0[None, :]
+        else:
+            e = b - a
+            denom = u[0] * e[:, 1] - u[1] * e[:, 0]
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                cut = ((a[:, 0] - r0[0]) * e[:, 1] - (a[:, 1] - r0[1]) * e[:, 0]) / denom
+                along = ((a[:, 0] - r0[0]) * u[1] - (a[:, 1] - r0[1]) * u[0]) / denom
+            meets = np.isfinite(cut) & (along >= 0.0) & (along <= 1.0)
+            ts = np.unique(np.clip(np.concatenate([[0.0, 1.0], cut[meets], (a - r0) @ u / uu]), 0.0, 1.0))
+            mids = 0.5 * (ts[:-1] + ts[1:])
+            points = r0 + np.concatenate([ts, mids])[:, None] * u
+        inside = np.count_nonzero(ray_crossings(points[:, None, :], a, b), axis=1) % 2 == 1
+        if not inside.any():
+            return 0.0
+        return float(point_segment_distance(points[inside][:, None, :], a, b).min(axis=1).max())
+
     def closest_fraction(self, j: int, r0: Array, r1: Array) -> float:
         """Where on ``r0 r1`` (fraction in ``[0, 1]``) the segment first comes closest to shape ``j``."""
         u = r1 - r0
@@ -451,6 +491,10 @@ class _Scan:
         self.shapes = shapes
         self.safety = safety
         self.limit = safety - tol
+        # With safety <= tol a zero distance (touching, running along an edge, through a shared
+        # corner) is allowed, so only entering an interior can violate: pairs whose boxes touch are
+        # measured, and a zero distance is refined to minus the depth reached inside.
+        self.signed = self.limit <= 0.0
         self.best = float("inf")
         # (leg, obstacle) -> distance, relative trace and its time span, of the worst pair
         self.worst: dict[tuple[int, int], tuple[float, Array, Array, float, float]] = {}
@@ -461,11 +505,15 @@ class _Scan:
         bound = self.shapes.box_gap(obstacle, r0, r1)
         d = np.full(len(k), np.inf)
         done = np.zeros(len(k), dtype=bool)
-        todo = np.nonzero(bound < self.limit)[0]  # every pair that might violate
+        # every pair that might violate
+        todo = np.nonzero(bound <= 0.0 if self.signed else bound < self.limit)[0]
         while True:
             for s in range(0, len(todo), _EXACT_BATCH):
                 q = todo[s : s + _EXACT_BATCH]
                 d[q] = self.shapes.distance(obstacle[q], r0[q], r1[q])
+                if self.signed:
+                    for i in q[d[q] == 0.0].tolist():
+                        d[i] = -self.shapes.depth(int(obstacle[i]), r0[i], r1[i])
             if len(todo):
                 done[todo] = True
                 self.best = min(self.best, float(d[todo].min()))
@@ -491,10 +539,16 @@ class _Scan:
             a, b, ta, tb = w[leg, :2], w[nxt, :2], float(w[leg, 2]), float(w[nxt, 2])
             point = a + ((t - ta) / (tb - ta) if tb > ta else f) * (b - a)
             oid = self.shapes.obstacles[j].id
-            message = (
-                f"leg {leg}: at t = {t:.9g} s the robot's centre {_xy(point)} is {d:.9g} m from obstacle "
-                f"{oid!r}, closer than radius + clearance = {self.safety:.9g} m"
-            )
+            if d < 0:  # only with point robots: a depth inside, not a distance
+                message = (
+                    f"leg {leg}: from t = {t:.9g} s at {_xy(point)} the robot's centre enters obstacle "
+                    f"{oid!r}, {-d:.9g} m deep into its interior"
+                )
+            else:
+                message = (
+                    f"leg {leg}: at t = {t:.9g} s the robot's centre {_xy(point)} is {d:.9g} m from "
+                    f"obstacle {oid!r}, closer than radius + clearance = {self.safety:.9g} m"
+                )
             out.append((t, Violation("collision", message, obstacle_id=oid, time=t, point=_xy(point))))
         out.sort(key=lambda item: item[0])
         return [v for _, v in out]

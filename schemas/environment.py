@@ -1,9 +1,10 @@
 """Pydantic v2 models of the environment description, exactly as ``examples/FORMAT.md``.
 
-Structure only: finite numbers, positive sizes, polygon lengths, unique ids, sane sizes. Topology
-(self-intersecting polygons, a start inside an envelope) is the planner's call and comes back as a
-planner error. The test-only keys of the scenario files (``name``, ``description``, ``expect``) are
-accepted and ignored; any other unknown key is an error naming it.
+Structure only: finite numbers, positive sizes (a robot's radius and clearance may be 0), polygon
+lengths, unique ids, sane sizes. Topology (self-intersecting polygons, a start inside an envelope)
+is the planner's call and comes back as a planner error. The test-only keys of the scenario files
+(``name``, ``description``, ``expect``) are accepted and ignored; any other unknown key is an error
+naming it.
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ class RobotIn(BaseModel):
     """A disc robot."""
 
     model_config = _strict
-    radius: Positive = Field(description="disc radius, m")
+    radius: NonNegative = Field(description="disc radius, m; 0 is a point robot (obstacles already inflated)")
     clearance: NonNegative = Field(0.0, description="extra safe distance, m")
     speed: Speed = Field(description="travel speed, m/s")
 

@@ -142,8 +142,36 @@ def test_malformed_requests_are_422_invalid_naming_the_field(
 def test_invalid_body_has_exact_message(client: TestClient) -> None:
     response = client.post("/v1/plan", json={**SMALL, "robot": {"radius": -1, "speed": 1}})
     assert response.json() == error_body(
-        "invalid", "robot.radius: Input should be greater than 0", field="robot.radius"
+        "invalid", "robot.radius: Input should be greater than or equal to 0", field="robot.radius"
     )
+
+
+POINT_ROBOT = {
+    "robot": {"radius": 0, "clearance": 0, "speed": 1},
+    "start": [1, 0.5],  # on the cell's right edge
+    "goal": [2, 0],  # through the corner the two cells share
+    "obstacles": [
+        {"id": "a", "shape": {"type": "rectangle", "min": [0, 0], "max": [1, 1]}},
+        {"id": "b", "shape": {"type": "rectangle", "min": [1, 1], "max": [2, 2]}},
+    ],
+    "planner": {"algorithm": "direction"},
+}
+
+
+def test_a_point_robot_is_accepted_and_planned(client: TestClient) -> None:
+    response = client.post("/v1/plan", json=POINT_ROBOT)
+    assert response.status_code == 200, response.json()
+    assert response.json()["status"] == "ok"
+    inside = {**POINT_ROBOT, "start": [0.5, 0.5]}
+    response = client.post("/v1/plan", json=inside)
+    assert response.status_code == 422
+    assert_error(response.json(), "start_blocked", obstacle="a", field="start")
+
+
+def test_openapi_says_radius_and_clearance_may_be_zero(client: TestClient) -> None:
+    robot = client.get("/openapi.json").json()["components"]["schemas"]["RobotIn"]["properties"]
+    assert robot["radius"]["minimum"] == 0 and "exclusiveMinimum" not in robot["radius"]
+    assert robot["clearance"]["minimum"] == 0
 
 
 def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> None:
@@ -383,7 +411,7 @@ def test_cors_is_off_unless_configured(make_client: MakeClient) -> None:
 
 def test_batch_of_failures_keeps_order_and_ids(client: TestClient) -> None:
     items = [
-        {**SMALL, "robot": {"radius": 0, "speed": 1}, "request_id": "a"},
+        {**SMALL, "robot": {"radius": -1, "speed": 1}, "request_id": "a"},
         load_document("edge-goal-blocked"),
         "junk",
         {

@@ -53,6 +53,14 @@ def test_answer_is_the_core_step_with_reply_or_reply_err() -> None:
     assert {**document, "compute_ms": 0} == {**expected, "compute_ms": 0}
 
 
+def test_a_point_robot_is_planned_over_the_message_path_too() -> None:
+    from .test_http import POINT_ROBOT
+
+    result = answer(json.dumps(POINT_ROBOT).encode(), settings=Settings())
+    assert result.ok and result.status == 200
+    assert json.loads(result.body)["status"] == "ok"
+
+
 def test_no_path_is_a_normal_reply() -> None:
     result = answer(json.dumps(load_document("edge-goal-walled")).encode(), settings=Settings())
     assert result.ok and result.status == 200
