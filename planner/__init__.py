@@ -25,6 +25,8 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
+from .frame import error_to_global, frame_origin, plan_to_global, to_local
+from .geometry import TOUCH_TOL
 from .model import (
     Alternative,
     Circle,
@@ -40,7 +42,6 @@ from .model import (
     polygon,
     rectangle,
 )
-from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .motion import Trajectory
 
 __all__ = [
@@ -99,6 +100,29 @@ class Prepared:
     """The local frame the map was prepared in (:func:`planner.frame.frame_origin`)."""
 
 
+def _as_planned(env: Environment, algorithm: str) -> Environment:
+    """``env`` as the planners see it: a robot smaller than the touching tolerance is a point.
+
+    A plan that keeps distance 0 falls short of ``radius + clearance`` by less than the format's
+    1e-6 m there, so it is valid; planning such a robot as a disc would build envelopes thinner than
+    the planners' own tolerances (the false ``no_path`` of issue 15) and close corners two obstacles
+    share, which the format lets it pass.
+
+    The visibility planner's static search opts in by a module attribute ``POINT_ROBOTS = True``
+    (its static map must then handle ``radius + clearance = 0``); until it does, it sees the robot
+    as given.
+    """
+    robot = env.robot
+    if robot.safety == 0.0 or robot.safety >= TOUCH_TOL:
+        return env
+    if algorithm == "visibility":
+        from . import visibility
+
+        if not getattr(visibility, "POINT_ROBOTS", False):
+            return env
+    return dataclasses.replace(env, robot=Robot(0.0, 0.0, robot.speed))
+
+
 def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
     if algorithm not in ALGORITHMS:
         raise InvalidEnvironment(
@@ -137,7 +161,7 @@ def prepare(
     algorithm, envelope = _names(algorithm, envelope)
     check_environment(env)
     origin = frame_origin(env)
-    env = to_local(env, origin)
+    env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
         from .direction import prepare_direction
 
@@ -202,7 +226,7 @@ def plan(
     static_map = prepared.static_map if prepared is not None else None
     # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.
     origin = prepared.origin if prepared is not None else frame_origin(env)
-    local = to_local(env, origin)
+    local = to_local(_as_planned(env, algorithm), origin)
     try:
         if algorithm == "direction":
             from .direction import BoxMap, plan_direction

@@ -25,10 +25,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from .envelopes import box_envelope
-from .geometry import Array, clip_convex
-from .model import Environment, Shape
+from .geometry import Array, clip_convex, convex_hull, ensure_ccw
+from .model import Environment, Polygon, Shape
 from .motion import Trajectory
 
 __all__ = [
@@ -131,8 +132,17 @@ class Region:
 
 
 def _parts(shape: Shape, safety: float, kind: str) -> list[Array]:
+    """Convex parts of ``shape``'s envelope. For a point robot (``safety`` 0) a polygon's exact
+    envelope is the polygon itself: the polygon if convex, else its constrained Delaunay triangles
+    (the offset construction would give rings of repeated points, whose edges have no normal)."""
     if kind == "box":
         return [box_envelope(shape, safety)]
+    if safety == 0.0 and isinstance(shape, Polygon):
+        v = shape.vertices
+        if len(convex_hull(v)) == len(v):
+            return [np.asarray(v, dtype=np.float64)]
+        tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(v)))
+        return [np.asarray(ensure_ccw(shapely.get_coordinates(t)[:-1]), dtype=np.float64) for t in tris]
     from .envelopes import exact_envelope_parts
 
     return [np.asarray(p, dtype=np.float64) for p in exact_envelope_parts(shape, safety)]
