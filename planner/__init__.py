@@ -25,6 +25,7 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
+from .fleet_verify import FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .geometry import TOUCH_TOL
 from .model import (
@@ -56,6 +57,8 @@ __all__ = [
     "BudgetExceeded",
     "Circle",
     "Environment",
+    "FleetMember",
+    "FleetReport",
     "GoalBlocked",
     "InvalidEnvironment",
     "NoPath",
@@ -73,6 +76,7 @@ __all__ = [
     "Workspace",
     "polygon",
     "rectangle",
+    "verify_fleet",
 ]
 
 ALGORITHMS = ("visibility", "direction")
