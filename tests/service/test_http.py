@@ -523,3 +523,24 @@ def test_a_plan_logs_its_compute_time(client: TestClient, caplog: pytest.LogCapt
     record: Any = next(r for r in caplog.records if r.name == "service.middleware")
     assert record.status == 200 and isinstance(record.compute_ms, float) and record.compute_ms > 0
     assert "(plan " in record.getMessage()
+
+
+def test_a_trajectory_motion_is_planned_and_a_misplaced_first_point_is_a_422_naming_it(
+    client: TestClient,
+) -> None:
+    mover = {
+        "id": "r1",
+        "shape": {"type": "circle", "center": [5, 0], "radius": 0.3},
+        "motion": {"trajectory": [[5, 0, 0], [5, 0, 2], [5, 10, 12]]},
+    }
+    body = {"robot": {"radius": 0.3, "speed": 1}, "start": [0, 5], "goal": [10, 5], "obstacles": [mover]}
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 200 and response.json()["status"] == "ok"
+    moved = {**mover, "motion": {"trajectory": [[5, 1, 0], [5, 10, 9]]}}
+    response = client.post("/v1/plan", json={**body, "obstacles": [mover, {**moved, "id": "r2"}]})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", obstacle="r2", field="obstacles[1].motion.trajectory[0]")
+    late = {**mover, "motion": {"trajectory": [[5, 0, 1], [5, 10, 9]]}}
+    response = client.post("/v1/plan", json={**body, "obstacles": [late]})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field="obstacles[0].motion.trajectory")
