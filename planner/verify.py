@@ -111,8 +111,9 @@ class Report:
 
     ``min_clearance`` is the smallest distance, over the whole plan, from the robot's centre to an
     obstacle minus ``radius + clearance`` (negative when a collision was found; ``-(radius +
-    clearance)`` when the centre enters an obstacle); ``inf`` when there are no obstacles or no leg
-    could be measured.
+    clearance)`` when the centre enters an obstacle, or for a robot below the tolerance, which may
+    touch, minus the depth it reaches inside as well); ``inf`` when there are no obstacles or no
+    leg could be measured.
     """
 
     violations: tuple[Violation, ...]
