@@ -203,6 +203,8 @@ def _frame(env: Environment, plan: Plan | None, timeline: _Timeline) -> _Frame:
                 ys += [float(a[:, 1].min()), float(a[:, 1].max())]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
     span = max(x1 - x0, y1 - y0)
+    if not span > 0:  # a point robot standing at its goal, nothing else: show a metre around it
+        span = 1.0
     x0, y0, x1, y1 = x0 - MARGIN * span, y0 - MARGIN * span, x1 + MARGIN * span, y1 + MARGIN * span
     span *= 1 + 2 * MARGIN
     scale = MAP_PX / span

@@ -52,7 +52,7 @@ def test_unreadable_and_malformed_files_are_exit_2(
     code, out, err = run(["plan", str(bad)], capsys)
     assert code == 2
     assert_error(json.loads(out), "invalid", field="robot.radius")
-    assert err.strip() == "detour: invalid: robot.radius: Input should be greater than 0"
+    assert err.strip() == "detour: invalid: robot.radius: Input should be greater than or equal to 0"
 
 
 def test_output_file_receives_the_document(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

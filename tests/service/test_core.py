@@ -221,7 +221,7 @@ def test_batch_mixes_good_and_bad_items_in_order() -> None:
     good = load_document("paper-static")
     items: list[Any] = [
         {**good, "request_id": "good"},
-        {**SMALL, "robot": {"radius": 0, "speed": 1}, "request_id": "bad"},
+        {**SMALL, "robot": {"radius": -1, "speed": 1}, "request_id": "bad"},
         load_document("edge-start-blocked"),
         42,
         {**load_document("edge-goal-walled"), "request_id": "walled"},

@@ -256,3 +256,12 @@ def test_render_from_documents_refuses_what_is_not_a_document() -> None:
         render_from_documents({**scenario, "robot": {"radius": -1, "speed": 1}}, None)
     with pytest.raises(ValidationError):
         render_from_documents(scenario, {"status": "ok", "waypoints": "nope"})
+
+
+def test_a_point_robot_alone_at_its_goal_still_gets_a_picture() -> None:
+    """Found by the fuzzer once radius 0 was allowed: the scene had no extent at all."""
+    import planner
+    from service.render import render_svg
+
+    env = planner.Environment(planner.Robot(0.0, 0.0, 1.0), (0.0, 0.0), (0.0, 0.0))
+    assert render_svg(env, planner.plan(env)).startswith("<svg")

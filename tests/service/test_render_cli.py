@@ -51,7 +51,7 @@ def test_render_to_stdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     [
         ("missing.json", "plan.json", "cannot read"),
         ("junk.json", "plan.json", "is not valid JSON"),
-        ("bad.json", "plan.json", "bad.json: robot.radius: Input should be greater than 0"),
+        ("bad.json", "plan.json", "bad.json: robot.radius: Input should be greater than or equal to 0"),
         ("good.json", "junk.json", "junk.json is not valid JSON"),
         ("good.json", "list.json", "list.json is not a JSON object"),
         ("good.json", "wrong.json", "wrong.json: "),
@@ -64,7 +64,7 @@ def test_render_explains_bad_input(
     (tmp_path / "list.json").write_text("[]")
     (tmp_path / "good.json").write_text(json.dumps(load_document("paper-static")))
     (tmp_path / "bad.json").write_text(
-        json.dumps({**load_document("paper-static"), "robot": {"radius": 0, "speed": 1}})
+        json.dumps({**load_document("paper-static"), "robot": {"radius": -1, "speed": 1}})
     )
     (tmp_path / "wrong.json").write_text(json.dumps({"status": "ok", "waypoints": 3}))
     saved_plan(tmp_path, "paper-static", algorithm="direction").rename(tmp_path / "plan.json")

@@ -148,7 +148,7 @@ def test_the_schema_error_names_the_field(served: tuple[ZenohAdapter, zenoh.Sess
     _, session = served
     reply = get_one(session, KEYS.plan, json.dumps({**SMALL, "robot": {"radius": -1, "speed": 1}}).encode())
     assert reply.document == error_body(
-        "invalid", "robot.radius: Input should be greater than 0", field="robot.radius"
+        "invalid", "robot.radius: Input should be greater than or equal to 0", field="robot.radius"
     )
 
 
