@@ -16,7 +16,18 @@ import time
 
 from .budget import Budget
 from .checks import check_environment
-from .errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
+from .errors import (
+    BudgetExceeded,
+    GoalBlocked,
+    InvalidEnvironment,
+    NoPath,
+    PlannerError,
+    SearchCapReached,
+    StartBlocked,
+)
+from .fleet_verify import FleetMember, FleetReport, verify_fleet
+from .frame import error_to_global, frame_origin, plan_to_global, to_local
+from .geometry import TOUCH_TOL
 from .model import (
     Alternative,
     Circle,
@@ -46,6 +57,8 @@ __all__ = [
     "BudgetExceeded",
     "Circle",
     "Environment",
+    "FleetMember",
+    "FleetReport",
     "GoalBlocked",
     "InvalidEnvironment",
     "NoPath",
@@ -55,6 +68,7 @@ __all__ = [
     "Point",
     "Polygon",
     "Robot",
+    "SearchCapReached",
     "Segment",
     "StartBlocked",
     "Trajectory",
@@ -62,6 +76,7 @@ __all__ = [
     "Workspace",
     "polygon",
     "rectangle",
+    "verify_fleet",
 ]
 
 ALGORITHMS = ("visibility", "direction")
@@ -85,6 +100,31 @@ class Prepared:
     algorithm: str
     envelope: str
     static_map: object
+    origin: tuple[float, float] = (0.0, 0.0)
+    """The local frame the map was prepared in (:func:`planner.frame.frame_origin`)."""
+
+
+def _as_planned(env: Environment, algorithm: str) -> Environment:
+    """``env`` as the planners see it: a robot smaller than the touching tolerance is a point.
+
+    A plan that keeps distance 0 falls short of ``radius + clearance`` by less than the format's
+    1e-6 m there, so it is valid; planning such a robot as a disc would build envelopes thinner than
+    the planners' own tolerances (the false ``no_path`` of issue 15) and close corners two obstacles
+    share, which the format lets it pass.
+
+    The visibility planner's static search opts in by a module attribute ``POINT_ROBOTS = True``
+    (its static map must then handle ``radius + clearance = 0``); until it does, it sees the robot
+    as given.
+    """
+    robot = env.robot
+    if robot.safety == 0.0 or robot.safety >= TOUCH_TOL:
+        return env
+    if algorithm == "visibility":
+        from . import visibility
+
+        if not getattr(visibility, "POINT_ROBOTS", False):
+            return env
+    return dataclasses.replace(env, robot=Robot(0.0, 0.0, robot.speed))
 
 
 def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
@@ -124,10 +164,12 @@ def prepare(
     """
     algorithm, envelope = _names(algorithm, envelope)
     check_environment(env)
+    origin = frame_origin(env)
+    env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
         from .direction import prepare_direction
 
-        return Prepared(algorithm, envelope, prepare_direction(env))
+        return Prepared(algorithm, envelope, prepare_direction(env), origin)
     from .visibility import prepare as prepare_visibility
 
     static_map = prepare_visibility(
@@ -137,7 +179,7 @@ def prepare(
         workspace=env.workspace,
         budget=Budget(time_budget),
     )
-    return Prepared(algorithm, envelope, static_map)
+    return Prepared(algorithm, envelope, static_map, origin)
 
 
 def plan(
@@ -186,15 +228,23 @@ def plan(
     check_environment(env)
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
-    if algorithm == "direction":
-        from .direction import BoxMap, plan_direction
+    # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.
+    origin = prepared.origin if prepared is not None else frame_origin(env)
+    local = to_local(_as_planned(env, algorithm), origin)
+    try:
+        if algorithm == "direction":
+            from .direction import BoxMap, plan_direction
 
-        assert static_map is None or isinstance(static_map, BoxMap)
-        result = plan_direction(env, envelope=envelope, budget=budget, static_map=static_map)
-    else:
-        from .visibility import StaticMap, plan_visibility
+            assert static_map is None or isinstance(static_map, BoxMap)
+            result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)
+        else:
+            from .visibility import StaticMap, plan_visibility
 
-        assert static_map is None or isinstance(static_map, StaticMap)
-        result = plan_visibility(env, envelope=envelope, budget=budget, static_map=static_map)
+            assert static_map is None or isinstance(static_map, StaticMap)
+            result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)
+    except PlannerError as exc:
+        error_to_global(exc, origin)
+        raise
+    result = plan_to_global(result, origin, env)
     elapsed = (time.perf_counter() - started) * 1000.0
     return dataclasses.replace(result, compute_ms=elapsed)

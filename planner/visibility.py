@@ -75,6 +75,10 @@ ARC_STEP: float = _kernel.ARC_STEP
 PATH_LENGTH_BOUND = math.tan(ARC_STEP / 2) / (ARC_STEP / 2) - 1.0
 """Relative extra length of an emitted path over the true shortest path (< 1e-4)."""
 
+POINT_ROBOTS = True
+"""The kernel plans ``radius + clearance = 0`` (interiors forbidden, edges and shared corners
+allowed), so :func:`planner.plan` hands it robots below the touching tolerance as points."""
+
 STANDING_STEP = math.pi / 4
 """Angle between the standing points :attr:`StaticMap.vertices` offers the timing layer around a
 circle (the arcs are circumscribed in steps of this: a few points a corner)."""

@@ -70,6 +70,8 @@ def check_honest(env: planner.Environment, algorithm: str, exc: planner.PlannerE
 def check(env: planner.Environment, algorithm: str) -> None:
     try:
         result = planner.plan(env, algorithm=algorithm, time_budget=20.0)
+    except planner.SearchCapReached:
+        return  # a search that stopped at its cap says so: honest too
     except planner.PlannerError as exc:
         check_honest(env, algorithm, exc)
         return

@@ -101,3 +101,93 @@ def test_an_obstacle_parked_on_the_path_for_good_leaves_no_timing() -> None:
     with pytest.raises(NoPath) as err:
         tune_velocity(np.array([[0.0, 0.0], [10.0, 0.0]]), moving_envelopes(env, "box"), 1.0, 1e-9)
     assert err.value.obstacle_id == "cart"
+
+
+def test_a_single_knot_trajectory_before_time_zero_stands_at_its_time_zero_placement() -> None:
+    never_stops = Trajectory.from_velocity((-0.37, -0.29), None)
+    assert np.array_equal(never_stops.offset_at(-1.5), [0.0, 0.0])
+    assert np.allclose(never_stops.offset_at(2.0), [-0.74, -0.58])
+    stops = Trajectory.from_path(np.zeros(2), np.array([[1.0, 0.0]]), 1.0)
+    assert np.array_equal(stops.offset_at(-0.1), [0.0, 0.0])
+    assert np.allclose(stops.offset_at(0.5), [0.5, 0.0])
+
+
+def test_a_never_stopping_mover_near_the_path_plans_instead_of_crashing() -> None:
+    """Issue 11: ``side_step_points`` asked a never-stopping trajectory where it was before 0."""
+    import planner
+    from planner import Workspace
+    from planner.verify import assert_valid
+
+    env = Environment(
+        Robot(0.2, 0.1, 1.0),
+        (0.5, 0.5),
+        (9.5, 9.5),
+        (Obstacle("m", Circle((6.02, 5.52), 0.3), Trajectory.from_velocity((-0.37, -0.29), None)),),
+        Workspace(0.0, 0.0, 10.0, 10.0),
+    )
+    for algorithm in planner.ALGORITHMS:
+        assert_valid(env, planner.plan(env, algorithm=algorithm, time_budget=None))
+
+
+def _parked_for_good() -> Environment:
+    """A cart parks on the straight path for good: velocity tuning has no timing, a detour does."""
+    parked = Obstacle("cart", rectangle((4.5, 3.0), (5.5, 4.0)), Trajectory.from_velocity((0.0, -1.0), 3.5))
+    return Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (parked,))
+
+
+def test_a_capped_safe_interval_search_says_it_gave_up_not_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner
+    import planner.sipp
+    from planner.verify import assert_valid
+
+    env = _parked_for_good()
+    assert_valid(env, planner.plan(env, time_budget=None))  # reachable
+    monkeypatch.setattr(planner.sipp, "MAX_EXPANSIONS", 0)
+    with pytest.raises(planner.SearchCapReached) as err:
+        planner.plan(env, time_budget=None)
+    assert err.value.code == "timeout"
+    assert not isinstance(err.value, planner.NoPath)
+    assert "expansions" in err.value.message
+
+
+@pytest.mark.parametrize("algorithm", ["visibility", "direction"])
+def test_a_tiny_scene_offset_to_6e8_plans_like_the_original(algorithm: str) -> None:
+    """Issue 11: at 6e8 m float64 resolves 1.2e-7 m, more than the static map's tolerance."""
+    import planner
+    from planner import Workspace
+    from planner.verify import assert_valid
+
+    def scene(off: float) -> Environment:
+        o = np.array([off, off])
+        obstacles = (
+            Obstacle("box", rectangle(tuple(o + [4, -1]), tuple(o + [5, 1]))),
+            Obstacle("m", Circle(o + [7, 3], 0.3), Trajectory.from_velocity((0.0, -1.0), None)),
+        )
+        ws = Workspace(*(o + [-1, -3]), *(o + [11, 5]))
+        return Environment(Robot(0.2, 0.1, 1.0), tuple(o + [0, 0]), tuple(o + [10, 0]), obstacles, ws)
+
+    near, far = scene(0.0), scene(6e8)
+    want = planner.plan(near, algorithm=algorithm, time_budget=None)
+    got = planner.plan(far, algorithm=algorithm, time_budget=None)
+    assert_valid(far, got)
+    assert tuple(got.waypoints[0, :2]) == far.start and tuple(got.waypoints[-1, :2]) == far.goal
+    assert got.duration == pytest.approx(want.duration, abs=1e-6)
+    assert got.length == pytest.approx(want.length, abs=1e-6)
+    prepared = planner.prepare(far, algorithm=algorithm)
+    again = planner.plan(far, algorithm=algorithm, time_budget=None, prepared=prepared)
+    assert np.array_equal(again.waypoints, got.waypoints)
+
+
+def test_errors_found_in_the_local_frame_name_points_in_the_callers() -> None:
+    import planner
+    from planner import Workspace
+
+    o = np.array([6e8, 6e8])
+    wall = Obstacle("wall", rectangle(tuple(o + [4, -3]), tuple(o + [5, 3])))
+    env = Environment(
+        ROBOT, tuple(o + [0, 0]), tuple(o + [10, 0]), (wall,), Workspace(*(o - 3), *(o + [13, 3]))
+    )
+    with pytest.raises(planner.NoPath) as err:
+        planner.plan(env, algorithm="direction", time_budget=None)
+    if err.value.point is not None:
+        assert np.hypot(*(np.asarray(err.value.point) - o)) < 100

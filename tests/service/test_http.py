@@ -142,8 +142,36 @@ def test_malformed_requests_are_422_invalid_naming_the_field(
 def test_invalid_body_has_exact_message(client: TestClient) -> None:
     response = client.post("/v1/plan", json={**SMALL, "robot": {"radius": -1, "speed": 1}})
     assert response.json() == error_body(
-        "invalid", "robot.radius: Input should be greater than 0", field="robot.radius"
+        "invalid", "robot.radius: Input should be greater than or equal to 0", field="robot.radius"
     )
+
+
+POINT_ROBOT = {
+    "robot": {"radius": 0, "clearance": 0, "speed": 1},
+    "start": [1, 0.5],  # on the cell's right edge
+    "goal": [2, 0],  # through the corner the two cells share
+    "obstacles": [
+        {"id": "a", "shape": {"type": "rectangle", "min": [0, 0], "max": [1, 1]}},
+        {"id": "b", "shape": {"type": "rectangle", "min": [1, 1], "max": [2, 2]}},
+    ],
+    "planner": {"algorithm": "direction"},
+}
+
+
+def test_a_point_robot_is_accepted_and_planned(client: TestClient) -> None:
+    response = client.post("/v1/plan", json=POINT_ROBOT)
+    assert response.status_code == 200, response.json()
+    assert response.json()["status"] == "ok"
+    inside = {**POINT_ROBOT, "start": [0.5, 0.5]}
+    response = client.post("/v1/plan", json=inside)
+    assert response.status_code == 422
+    assert_error(response.json(), "start_blocked", obstacle="a", field="start")
+
+
+def test_openapi_says_radius_and_clearance_may_be_zero(client: TestClient) -> None:
+    robot = client.get("/openapi.json").json()["components"]["schemas"]["RobotIn"]["properties"]
+    assert robot["radius"]["minimum"] == 0 and "exclusiveMinimum" not in robot["radius"]
+    assert robot["clearance"]["minimum"] == 0
 
 
 def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> None:
@@ -383,7 +411,7 @@ def test_cors_is_off_unless_configured(make_client: MakeClient) -> None:
 
 def test_batch_of_failures_keeps_order_and_ids(client: TestClient) -> None:
     items = [
-        {**SMALL, "robot": {"radius": 0, "speed": 1}, "request_id": "a"},
+        {**SMALL, "robot": {"radius": -1, "speed": 1}, "request_id": "a"},
         load_document("edge-goal-blocked"),
         "junk",
         {
@@ -495,3 +523,24 @@ def test_a_plan_logs_its_compute_time(client: TestClient, caplog: pytest.LogCapt
     record: Any = next(r for r in caplog.records if r.name == "service.middleware")
     assert record.status == 200 and isinstance(record.compute_ms, float) and record.compute_ms > 0
     assert "(plan " in record.getMessage()
+
+
+def test_a_trajectory_motion_is_planned_and_a_misplaced_first_point_is_a_422_naming_it(
+    client: TestClient,
+) -> None:
+    mover = {
+        "id": "r1",
+        "shape": {"type": "circle", "center": [5, 0], "radius": 0.3},
+        "motion": {"trajectory": [[5, 0, 0], [5, 0, 2], [5, 10, 12]]},
+    }
+    body = {"robot": {"radius": 0.3, "speed": 1}, "start": [0, 5], "goal": [10, 5], "obstacles": [mover]}
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 200 and response.json()["status"] == "ok"
+    moved = {**mover, "motion": {"trajectory": [[5, 1, 0], [5, 10, 9]]}}
+    response = client.post("/v1/plan", json={**body, "obstacles": [mover, {**moved, "id": "r2"}]})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", obstacle="r2", field="obstacles[1].motion.trajectory[0]")
+    late = {**mover, "motion": {"trajectory": [[5, 0, 1], [5, 10, 9]]}}
+    response = client.post("/v1/plan", json={**body, "obstacles": [late]})
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field="obstacles[0].motion.trajectory")
