@@ -4,7 +4,9 @@ Structure (finite numbers, positive sizes, unique ids) is the wire schema's job;
 geometry is checked here and raised as a typed error naming the obstacle and the field:
 
 - the workspace is non-empty, start and goal lie inside it;
-- every polygon is simple (no self-intersection) with a non-zero area;
+- every polygon is simple (no self-intersection) with a non-zero area, and not closed and without
+  a repeated vertex (consecutive equal points, the last point equal to the first): the format
+  calls such a ring invalid, and the envelopes' offset curves need a non-zero edge everywhere;
 - the start keeps ``radius + clearance`` from every obstacle at time 0 (``StartBlocked``), the goal
   from every *static* obstacle (``GoalBlocked``); the format's 1e-6 m touching tolerance applies.
 """
@@ -16,7 +18,7 @@ import shapely
 
 from .errors import GoalBlocked, InvalidEnvironment, StartBlocked
 from .geometry import TOUCH_TOL
-from .model import Circle, Environment, Polygon
+from .model import Circle, Environment, Obstacle, Polygon
 
 __all__ = ["check_environment"]
 
@@ -44,7 +46,9 @@ def check_environment(env: Environment) -> None:
     if polygons:
         # One vectorised GEOS call for all polygons: per-obstacle shapely objects cost ~0.1 ms each.
         coords = np.vstack([o.shape.vertices for _, o in polygons])
-        index = np.repeat(np.arange(len(polygons)), [len(o.shape.vertices) for _, o in polygons])
+        counts = np.array([len(o.shape.vertices) for _, o in polygons])
+        index = np.repeat(np.arange(len(polygons)), counts)
+        _check_distinct_vertices(polygons, coords, counts)
         rings = shapely.polygons(shapely.linearrings(coords, indices=index))
         bad = ~shapely.is_valid(rings) | (shapely.area(rings) <= 0)
         if bad.any():
@@ -95,3 +99,29 @@ def check_environment(env: Environment) -> None:
                 point=env.goal,
                 field="goal",
             )
+
+
+def _check_distinct_vertices(
+    polygons: list[tuple[int, Obstacle]], coords: np.ndarray, counts: np.ndarray
+) -> None:
+    """Raise for the first polygon with two equal consecutive vertices (cyclically: a closed ring).
+
+    ``coords`` are all polygons' vertices stacked, ``counts`` how many each has.
+    """
+    ends = np.cumsum(counts)
+    starts = ends - counts
+    previous = np.roll(coords, 1, axis=0)
+    previous[starts] = coords[ends - 1]  # each ring's first vertex follows its own last one
+    repeated = np.all(coords == previous, axis=1)
+    if not repeated.any():
+        return
+    at = int(np.argmax(repeated))
+    k = int(np.searchsorted(ends, at, side="right"))
+    i, obstacle = polygons[k]
+    what = "is closed (its last point repeats the first)" if at == starts[k] else "repeats a vertex"
+    raise InvalidEnvironment(
+        f"obstacle {obstacle.id!r} {what}; polygon points must be distinct consecutive vertices "
+        "of an open ring",
+        obstacle_id=obstacle.id,
+        field=f"obstacles[{i}].shape.points",
+    )

@@ -157,6 +157,26 @@ def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> Non
     assert_error(response.json(), "invalid", field="start")
 
 
+CLOSED_RING = [[5, 5], [6, 5], [6, 6], [5, 6], [5, 5]]
+REPEATED_VERTEX = [[5, 5], [6, 5], [6, 5], [6, 6], [5, 6]]
+
+
+@pytest.mark.parametrize("points", [CLOSED_RING, REPEATED_VERTEX], ids=["closed", "repeated"])
+@pytest.mark.parametrize(
+    ("algorithm", "envelope"), [("visibility", "exact"), ("visibility", "box"), ("direction", "box")]
+)
+def test_a_closed_ring_or_repeated_vertex_is_422_naming_the_obstacle(
+    client: TestClient, points: list[list[float]], algorithm: str, envelope: str
+) -> None:
+    """The format calls both invalid; the exact envelope's offset curves used to raise (a 500)."""
+    ring = {"id": "ring", "shape": {"type": "polygon", "points": points}}
+    body = {**SMALL, "obstacles": [SMALL["obstacles"][0], ring]}
+    body["planner"] = {"algorithm": algorithm, "envelope": envelope}
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", obstacle="ring", field="obstacles[1].shape.points")
+
+
 @pytest.mark.parametrize(
     ("payload", "field"),
     [

@@ -100,6 +100,14 @@ JUNK: list[bytes] = [
     json.dumps({**SMALL, "colour": "red", "request_id": "c"}).encode(),
     json.dumps({**SMALL, "start": [0, "one"]}).encode(),
     json.dumps({**SMALL, "planner": {"time_budget_ms": 10**7}}).encode(),
+    json.dumps(
+        {
+            **SMALL,
+            "obstacles": [
+                {"id": "r", "shape": {"type": "polygon", "points": [[5, 5], [6, 5], [6, 6], [5, 5]]}}
+            ],
+        }
+    ).encode(),
 ]
 
 
