@@ -155,12 +155,17 @@ def error_document(
     obstacle: str | None = None,
     field: str | None = None,
     request_id: str | None = None,
+    errors: list[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """The error document: ``status`` is ``"no_path"`` for code ``no_path``, else ``"error"``."""
-    doc: dict[str, Any] = {
-        "status": "no_path" if code == "no_path" else "error",
-        "error": {"code": code, "message": message, "obstacle": obstacle, "field": field},
-    }
+    """The error document: ``status`` is ``"no_path"`` for code ``no_path``, else ``"error"``.
+
+    ``errors`` (each ``{"field", "message"}``) lists every problem of an invalid body that has more
+    than one; the key is absent otherwise.
+    """
+    error: dict[str, Any] = {"code": code, "message": message, "obstacle": obstacle, "field": field}
+    if errors is not None:
+        error["errors"] = errors
+    doc: dict[str, Any] = {"status": "no_path" if code == "no_path" else "error", "error": error}
     if request_id is not None:
         doc["request_id"] = request_id
     return doc

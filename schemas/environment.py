@@ -11,12 +11,14 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
     Field,
     GetCoreSchemaHandler,
     GetJsonSchemaHandler,
+    Strict,
     Tag,
     field_validator,
     model_validator,
@@ -28,6 +30,7 @@ __all__ = [
     "Limits",
     "DEFAULT_LIMITS",
     "Coordinate",
+    "Text",
     "Vec2",
     "WorkspaceIn",
     "RobotIn",
@@ -64,15 +67,39 @@ DEFAULT_LIMITS = Limits()
 
 # Bounds as Field constraints rather than a validator function, so that they show in the JSON schema
 # (and clients, /docs and the fuzzer see them).
-Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_ABS_COORDINATE, le=MAX_ABS_COORDINATE)]
+# Strict JSON types on the wire (``Strict()``): a number is a JSON number, never a string ("0.2") or
+# a boolean (``true`` would be 1); an integer field takes no fraction. A JSON integer is still a
+# valid float. The same holds for HTTP (FastAPI validates the parsed body) and Zenoh (the raw bytes).
+Coordinate = Annotated[
+    float, Strict(), Field(allow_inf_nan=False, ge=-MAX_ABS_COORDINATE, le=MAX_ABS_COORDINATE)
+]
 Vec2 = Annotated[tuple[Coordinate, Coordinate], Field(description="[x, y] in metres")]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+NonNegative = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+
+
+def _encodable(value: str) -> str:
+    """Refuse a lone surrogate (JSON's ``"\\udfff"``): no UTF-8 document could echo the string.
+
+    JSON parsers accept such escapes, Python keeps them in a ``str``, and writing that ``str`` as
+    UTF-8 fails — so the request is refused here, with the field named, rather than later.
+    """
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ValueError(
+            f"must be valid Unicode text; a lone surrogate (U+{ord(value[exc.start]):04X}) is not"
+        ) from None
+    return value
+
+
+Text = Annotated[str, Strict(), AfterValidator(_encodable)]
+"""A JSON string of valid Unicode (no lone surrogate escapes)."""
 
 MIN_SPEED = 1e-6
 """Speeds below a micrometre per second are a unit error; they also overflow arrival times
 (distance / speed) to infinity."""
-Speed = Annotated[float, Field(ge=MIN_SPEED, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
+Speed = Annotated[float, Strict(), Field(ge=MIN_SPEED, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
 
 _strict = ConfigDict(extra="forbid", frozen=True)
 
@@ -177,7 +204,7 @@ UNION_TAGS: dict[str, frozenset[str]] = {
 
 class ObstacleIn(BaseModel):
     model_config = _strict
-    id: str = Field(min_length=1, max_length=200)
+    id: Text = Field(min_length=1, max_length=200)
     shape: ShapeIn
     motion: MotionIn | None = None
 
@@ -188,7 +215,7 @@ class PlannerOptionsIn(BaseModel):
     model_config = _strict
     algorithm: Literal["visibility", "direction"] = "visibility"
     envelope: Literal["exact", "box"] | None = None
-    time_budget_ms: int = Field(1000, ge=1, le=60_000)
+    time_budget_ms: Annotated[int, Strict()] = Field(1000, ge=1, le=60_000, description="milliseconds")
 
 
 class EnvironmentIn(BaseModel):
@@ -201,8 +228,8 @@ class EnvironmentIn(BaseModel):
     goal: Vec2
     obstacles: list[ObstacleIn] = Field(default_factory=list, max_length=DEFAULT_LIMITS.max_obstacles)
     # Test-only keys of the scenario files: accepted, ignored.
-    name: str | None = Field(None, max_length=1000)
-    description: str | None = Field(None, max_length=10_000)
+    name: Text | None = Field(None, max_length=1000)
+    description: Text | None = Field(None, max_length=10_000)
     expect: dict[str, Any] | None = None
 
     # A field validator rather than a model validator, so the error's location is ``obstacles``.
@@ -221,7 +248,7 @@ class PlanRequest(EnvironmentIn):
     """``POST /v1/plan`` body: an environment plus optional planner options and request id."""
 
     planner: PlannerOptionsIn = Field(default_factory=PlannerOptionsIn)
-    request_id: str | None = Field(None, max_length=200)
+    request_id: Text | None = Field(None, max_length=200)
 
 
 MAX_BATCH = 1_000

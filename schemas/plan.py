@@ -22,6 +22,7 @@ __all__ = [
     "WaitOut",
     "AlternativeOut",
     "PlanDocument",
+    "FieldError",
     "ErrorBody",
     "ErrorDocument",
     "PlanResponse",
@@ -43,6 +44,7 @@ ErrorCode = Literal[
     "too_large",
     "unauthorized",
     "overloaded",
+    "unsupported_media_type",
     "not_found",
     "method_not_allowed",
     "internal",
@@ -107,6 +109,14 @@ class PlanDocument(BaseModel):
     request_id: str | None = Field(None, description="echoed from the request")
 
 
+class FieldError(BaseModel):
+    """One problem of an invalid request body."""
+
+    model_config = _out
+    field: str | None = Field(description="JSON path of the offending field, where there is one")
+    message: str
+
+
 class ErrorBody(BaseModel):
     """What went wrong, for machines (``code``, ``obstacle``, ``field``) and people (``message``)."""
 
@@ -116,6 +126,11 @@ class ErrorBody(BaseModel):
     obstacle: str | None = Field(description="the obstacle at fault, where there is one")
     field: str | None = Field(
         description="JSON path of the offending field (``obstacles[2].shape.radius``), where there is one"
+    )
+    errors: list[FieldError] | None = Field(
+        None,
+        description="every problem of an invalid body, when it has more than one (the first is "
+        "``message`` and ``field``); absent otherwise",
     )
 
 

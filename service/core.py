@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
@@ -69,12 +70,30 @@ class PlanObserver(Protocol):
 
 
 def dump_document(document: dict[str, Any], *, indent: int | None = None) -> bytes:
-    """The document as JSON bytes.
+    """The document as JSON bytes; never raises for a document of JSON values.
 
     pydantic-core's serialiser, in Rust; non-finite floats (which the documents do not contain)
-    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``.
+    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``. A string with a
+    lone surrogate (which a client can send as an escape in an unknown key, say, that an error then
+    names) cannot be UTF-8: such a document is written again with each surrogate as U+FFFD.
     """
-    return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
+    try:
+        return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
+    except pydantic_core.PydanticSerializationError:
+        return pydantic_core.to_json(_replace_surrogates(document), indent=indent, inf_nan_mode="null")
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _replace_surrogates(value: Any) -> Any:
+    if isinstance(value, str):
+        return _SURROGATE.sub("\ufffd", value)
+    if isinstance(value, dict):
+        return {_replace_surrogates(k): _replace_surrogates(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_replace_surrogates(v) for v in value]
+    return value
 
 
 def check_limits(request: PlanRequest, settings: Settings) -> None:

@@ -29,6 +29,7 @@ __all__ = [
     "MalformedBody",
     "InvalidRequest",
     "TooLarge",
+    "UnsupportedMediaType",
     "Unauthorized",
     "Overloaded",
     "lookup",
@@ -43,12 +44,19 @@ INTERNAL_MESSAGE = "internal error; the server has logged it"
 
 
 class ServiceError(Exception):
-    """A failure of the request itself, found by a transport or the core before planning."""
+    """A failure of the request itself, found by a transport or the core before planning.
 
-    def __init__(self, message: str, *, field: str | None = None) -> None:
+    ``errors`` lists every problem found (each a ``(field, message)`` pair) when there is more than
+    one; ``message`` and ``field`` are then the first's.
+    """
+
+    def __init__(
+        self, message: str, *, field: str | None = None, errors: Sequence[tuple[str | None, str]] = ()
+    ) -> None:
         super().__init__(message)
         self.message = message
         self.field = field
+        self.errors = tuple(errors)
 
 
 class MalformedBody(ServiceError):
@@ -61,6 +69,10 @@ class InvalidRequest(ServiceError):
 
 class TooLarge(ServiceError):
     """The body, the environment or the batch is beyond this server's configured limits."""
+
+
+class UnsupportedMediaType(ServiceError):
+    """The body is declared as something other than JSON (``text/plain``, a form, ...)."""
 
 
 class Unauthorized(ServiceError):
@@ -92,6 +104,7 @@ ERROR_TABLE: Mapping[type[BaseException], ErrorKind] = MappingProxyType(
         MalformedBody: ErrorKind(422, "invalid"),
         InvalidRequest: ErrorKind(422, "invalid"),
         TooLarge: ErrorKind(413, "too_large"),
+        UnsupportedMediaType: ErrorKind(415, "unsupported_media_type"),
         Unauthorized: ErrorKind(401, "unauthorized"),
         Overloaded: ErrorKind(503, "overloaded"),
         ServiceError: ErrorKind(422, "invalid"),
@@ -106,6 +119,7 @@ HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
         404: "not_found",
         405: "method_not_allowed",
         413: "too_large",
+        415: "unsupported_media_type",
         422: "invalid",
     }
 )
@@ -135,24 +149,33 @@ def error_outcome(exc: BaseException, *, request_id: str | None = None) -> tuple
     kind = lookup(exc)
     obstacle: str | None = None
     field: str | None = None
+    errors: list[dict[str, Any]] | None = None
     if isinstance(exc, planner.PlannerError) and kind.code != "internal":
         message, obstacle, field = exc.message, exc.obstacle_id, exc.field
     elif isinstance(exc, ServiceError):
         message, field = exc.message, exc.field
+        if len(exc.errors) > 1:
+            errors = [{"field": f, "message": m} for f, m in exc.errors]
     else:
         logger.error("internal error while handling a request", exc_info=exc)
         message = INTERNAL_MESSAGE
     return kind.status, error_document(
-        kind.code, message, obstacle=obstacle, field=field, request_id=request_id
+        kind.code, message, obstacle=obstacle, field=field, request_id=request_id, errors=errors
     )
+
+
+MAX_REPORTED_ERRORS = 50
+"""At most this many validation errors of one body are listed (a body may hold thousands)."""
 
 
 def from_validation_errors(errors: Sequence[Mapping[str, Any]], *, prefix: int = 0) -> ServiceError:
     """The service error for a list of pydantic errors (``ValidationError.errors()``).
 
-    The first error decides: ``json_invalid`` is a malformed body; too many obstacles, polygon or
-    path points, or batch items are :class:`TooLarge`; anything else is :class:`InvalidRequest`
-    naming the JSON path. ``prefix`` location parts are dropped first (FastAPI's ``"body"``).
+    The first error decides the kind: ``json_invalid`` is a malformed body; too many obstacles,
+    polygon or path points, or batch items are :class:`TooLarge`; anything else is
+    :class:`InvalidRequest` naming the JSON path. Every error is reported (up to
+    :data:`MAX_REPORTED_ERRORS`): the first as ``message`` and ``field``, all of them in ``errors``
+    when there are several. ``prefix`` location parts are dropped first (FastAPI's ``"body"``).
     Input values are never echoed: a body may hold anything.
     """
     if not errors:
@@ -160,24 +183,44 @@ def from_validation_errors(errors: Sequence[Mapping[str, Any]], *, prefix: int =
     first = errors[0]
     kind = str(first.get("type", ""))
     loc = tuple(first.get("loc", ()))[prefix:]
-    message = str(first.get("msg", "invalid value")).removeprefix("Value error, ")
     if kind == "json_invalid":
+        message = str(first.get("msg", "invalid value"))
         detail = (first.get("ctx") or {}).get("error", message)
         where = f" at character {loc[0]}" if loc and isinstance(loc[0], int) else ""
         return MalformedBody(f"the body is not valid JSON{where}: {detail}")
-    field = json_path(loc)
-    if field is None and kind == "missing":
-        message = "a JSON request body is required"
-    text = f"{field}: {message}" if field else message
+    found = [_field_error(e, prefix) for e in errors[:MAX_REPORTED_ERRORS]]
+    field, text = found[0]
+    if len(errors) > 1:
+        more = len(errors) - 1
+        text = f"{text} (and {more} more error{'s' if more > 1 else ''}, listed in 'errors')"
     if kind in _SIZE_ERRORS and loc and isinstance(loc[-1], str) and loc[-1] in _SIZED_KEYS:
-        return TooLarge(text, field=field)
-    return InvalidRequest(text, field=field)
+        return TooLarge(text, field=field, errors=found)
+    return InvalidRequest(text, field=field, errors=found)
+
+
+def _field_error(error: Mapping[str, Any], prefix: int) -> tuple[str | None, str]:
+    """One pydantic error as ``(JSON path, "path: message")``."""
+    loc = tuple(error.get("loc", ()))[prefix:]
+    message = str(error.get("msg", "invalid value")).removeprefix("Value error, ")
+    field = json_path(loc)
+    if field is None and error.get("type") == "missing":
+        message = "a JSON request body is required"
+    return field, f"{field}: {message}" if field else message
 
 
 def request_id_of(obj: Any) -> str | None:
     """The ``request_id`` of a raw request object, if it has a usable one (to echo it in an error)."""
     if isinstance(obj, Mapping):
         rid = obj.get("request_id")
-        if isinstance(rid, str) and len(rid) <= 200:
+        if isinstance(rid, str) and len(rid) <= 200 and _encodable(rid):
             return rid
     return None
+
+
+def _encodable(text: str) -> bool:
+    """Whether ``text`` can be written as UTF-8 (no lone surrogate, which JSON's escapes allow)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True

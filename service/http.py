@@ -144,7 +144,11 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         summary="Ready to plan",
     )
     async def readyz(request: Request) -> Response:
-        readiness = service_state(request).readiness
+        state = service_state(request)
+        readiness = state.readiness
+        if state.zenoh is not None and "zenoh" in readiness.checks:
+            # live, not as at start-up: a replica that lost its planning threads is not ready
+            readiness.checks["zenoh"] = state.zenoh.state
         status = "ready" if readiness.ready else "not_ready"
         return document_response(
             200 if readiness.ready else 503, {"status": status, "checks": dict(readiness.checks)}

@@ -5,10 +5,13 @@ does not wrap the response stream. In order, for each HTTP request:
 
 1. more than ``max_in_flight`` requests in this process: ``503 overloaded`` at once for a ``/v1``
    route (health, readiness and metrics always answer, so a busy server is not taken for a dead one);
-2. a declared ``Content-Length`` beyond ``max_body_bytes``: ``413 too_large`` without reading the
+2. a ``/v1`` body declared as anything but JSON (``text/plain``, a form): ``415
+   unsupported_media_type`` naming the type (or saying there is none; a request without a body
+   needs none);
+3. a declared ``Content-Length`` beyond ``max_body_bytes``: ``413 too_large`` without reading the
    body; an undeclared (chunked) body is read up to the limit and then refused the same way, or
    handed on whole — so nothing behind this ever holds more than the limit;
-3. one log record per request (method, path, status, duration ms, plan compute ms), and the request
+4. one log record per request (method, path, status, duration ms, plan compute ms), and the request
    counter by route template (never the raw path, whose values a client chooses) and status.
 """
 
@@ -21,7 +24,7 @@ from typing import Any
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .core import dump_document
-from .errors import Overloaded, ServiceError, TooLarge, error_outcome
+from .errors import Overloaded, ServiceError, TooLarge, UnsupportedMediaType, error_outcome
 from .metrics import Metrics
 
 __all__ = ["ServiceMiddleware", "COMPUTE_MS_KEY"]
@@ -77,6 +80,10 @@ class ServiceMiddleware:
         if scope["method"] not in _BODY_METHODS:
             return receive
         declared = _content_length(scope)
+        refusal = _not_json(scope, declared)
+        if refusal is not None:
+            await _reply(send, refusal)
+            return None
         if declared is not None and declared > self.max_body_bytes:
             await _reply(send, self._too_large(declared))
             return None
@@ -124,6 +131,41 @@ class ServiceMiddleware:
                 "compute_ms": compute_ms,
             },
         )
+
+
+def _media_type(scope: Scope) -> str | None:
+    """The request's declared media type (lower case, no parameters), or ``None`` without one."""
+    for name, value in scope["headers"]:
+        if name == b"content-type":
+            return value.decode("latin-1").partition(";")[0].strip().lower()
+    return None
+
+
+def _not_json(scope: Scope, declared: int | None) -> UnsupportedMediaType | None:
+    """The refusal of a ``/v1`` body that is not declared as JSON, or ``None`` for one that is.
+
+    A request without a body needs no ``Content-Type`` (the app says the body is missing).
+    """
+    if not scope["path"].startswith("/v1/"):
+        return None
+    media_type = _media_type(scope)
+    if media_type is None:
+        if declared == 0 or (declared is None and not _chunked(scope)):
+            return None
+        return UnsupportedMediaType(
+            "the body has no Content-Type; this endpoint takes application/json "
+            "(send 'Content-Type: application/json')"
+        )
+    if media_type == "application/json" or media_type.endswith("+json"):
+        return None
+    return UnsupportedMediaType(
+        f"the body is declared as {media_type!r}; this endpoint takes application/json "
+        "(send 'Content-Type: application/json')"
+    )
+
+
+def _chunked(scope: Scope) -> bool:
+    return any(name == b"transfer-encoding" for name, _ in scope["headers"])
 
 
 def _content_length(scope: Scope) -> int | None:

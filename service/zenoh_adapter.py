@@ -135,6 +135,8 @@ class ZenohAdapter:
         self._queue: queue.Queue[_Job | None] = queue.Queue(maxsize=settings.zenoh.queue_size)
         self._threads: list[threading.Thread] = []
         self._stopping = threading.Event()
+        self._supervisor = threading.Lock()  # one thread at a time withdraws the replica
+        self._withdrawn = False  # set when the last planning thread ended unasked
 
     # --- life cycle ---------------------------------------------------------------------------
 
@@ -263,7 +265,7 @@ class ZenohAdapter:
             self._submit(_Job(sample.payload.to_bytes(), robot=robot))
 
     def _submit(self, job: _Job) -> None:
-        if self._stopping.is_set():
+        if self._stopping.is_set() or self._withdrawn:
             self._send(job, refusal(job.payload, STOPPING_MESSAGE))
             return
         try:
@@ -274,12 +276,59 @@ class ZenohAdapter:
     # --- on the planning threads ----------------------------------------------------------------
 
     def _work(self) -> None:
-        while (job := self._queue.get()) is not None:
+        """A planning thread: answer jobs until told to stop (``None``). Supervised, see below.
+
+        No exception ends it: a job whose handling raises is answered with ``internal`` (the
+        traceback logged). Should the thread end anyway (a ``BaseException`` such as
+        ``SystemExit`` or ``MemoryError`` out of a frame that could not catch it), :meth:`_lost`
+        takes the replica out of service once no planning thread is left.
+        """
+        try:
+            while (job := self._queue.get()) is not None:
+                self._handle(job)
+        finally:
+            if not self._stopping.is_set():
+                self._lost()
+
+    def _handle(self, job: _Job) -> None:
+        try:
             if self._stopping.is_set():
                 result = refusal(job.payload, STOPPING_MESSAGE)
             else:
                 result = answer(job.payload, settings=self.settings, metrics=self.metrics)
-            self._send(job, result)
+        except Exception as exc:  # a bug: logged by error_outcome, answered, and the thread goes on
+            status, document = error_outcome(exc)
+            result = Answer(ok=False, body=core.dump_document(document), status=status)
+        self._send(job, result)
+
+    def _lost(self) -> None:
+        """A planning thread ended unasked: without any left, stop claiming to be a replica.
+
+        The liveliness token is withdrawn (other replicas take over this one's robots) and the
+        queryables undeclared (Zenoh routes queries to the other replicas), so :attr:`state`, and
+        through it ``/readyz``, say the replica cannot answer.
+        """
+        with self._supervisor:
+            alive = [t for t in self._threads if t.is_alive() and t is not threading.current_thread()]
+            logger.error("a Zenoh planning thread ended; %d left", len(alive))
+            if alive or self.state != "ok":
+                return
+            self.state = "unavailable (no planning thread)"
+            self._withdrawn = True
+            for entity in [self._token, *reversed(self._declared)]:
+                if entity is not None:
+                    try:
+                        entity.undeclare()
+                    except zenoh.ZError:
+                        pass
+            self._token, self._declared = None, []
+        while True:  # nobody is left to plan what is queued
+            try:
+                job = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if job is not None:
+                self._send(job, refusal(job.payload, STOPPING_MESSAGE))
 
     def _send(self, job: _Job, result: Answer) -> None:
         """Reply to the query or publish to the robot; a failure to send is logged, never raised."""

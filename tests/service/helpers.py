@@ -47,6 +47,10 @@ def assert_error(
     ErrorDocument.model_validate(document)
     message = document["error"]["message"]
     assert isinstance(message, str) and message
+    errors = document["error"].get("errors")
+    if errors is not None:  # a body with several problems lists them all, the first as `field`
+        assert len(errors) > 1 and errors[0]["field"] == field
+        document = {**document, "error": {k: v for k, v in document["error"].items() if k != "errors"}}
     assert document == error_body(code, message, obstacle=obstacle, field=field, request_id=request_id)
 
 

@@ -15,9 +15,11 @@ from starlette.types import Message, Receive, Scope, Send
 
 import planner
 from schemas.plan import ErrorDocument, ReadyDocument
+from service import core
 from service.errors import INTERNAL_MESSAGE
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
+from service.settings import Settings
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
 from .conftest import MakeClient
@@ -208,10 +210,13 @@ def test_junk_bodies_are_clean_422s(client: TestClient, payload: bytes, field: s
 
 
 def test_a_body_must_be_json(client: TestClient) -> None:
-    for headers in ({}, {"content-type": "text/plain"}):
-        response = client.post("/v1/plan", content=json.dumps(SMALL), headers=headers)
-        assert response.status_code == 422
-        assert_error(response.json(), "invalid")
+    response = client.post("/v1/plan", content=json.dumps(SMALL))
+    assert response.status_code == 415
+    assert response.json() == error_body(
+        "unsupported_media_type",
+        "the body has no Content-Type; this endpoint takes application/json "
+        "(send 'Content-Type: application/json')",
+    )
     response = client.post("/v1/plan")
     assert response.json() == error_body("invalid", "a JSON request body is required")
 
@@ -515,3 +520,133 @@ def test_a_plan_logs_its_compute_time(client: TestClient, caplog: pytest.LogCapt
     record: Any = next(r for r in caplog.records if r.name == "service.middleware")
     assert record.status == 200 and isinstance(record.compute_ms, float) and record.compute_ms > 0
     assert "(plan " in record.getMessage()
+
+
+# --- strings that no UTF-8 document can hold ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("payload", "field"),
+    [
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], '
+            b'"request_id": "\\udfff"}',
+            "request_id",
+        ),
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], "name": "a\\ud800b"}',
+            "name",
+        ),
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [5, 5], "obstacles": '
+            b'[{"id": "\\udfff", "shape": {"type": "circle", "center": [2, 2], "radius": 0.5}}]}',
+            "obstacles[0].id",
+        ),
+        (b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], "\\udfff": 1}', None),
+    ],
+    ids=["request_id", "name", "obstacle_id", "unknown_key"],
+)
+def test_a_lone_surrogate_is_422_on_both_transports(
+    client: TestClient, payload: bytes, field: str | None
+) -> None:
+    """Rejected naming the field; a key that cannot be named is written with U+FFFD in the message."""
+    response = client.post("/v1/plan", content=payload, headers=PLANNING_HEADERS)
+    assert response.status_code == 422
+    document = response.json()
+    assert_error(document, "invalid", field=field)
+    status, body = core.handle_plan_bytes(payload, settings=Settings())
+    assert (status, json.loads(body)) == (422, document)
+    batch = client.post(
+        "/v1/plan/batch", content=b'{"requests": [' + payload + b"]}", headers=PLANNING_HEADERS
+    )
+    assert batch.status_code == 200
+    assert batch.json()["results"] == [document]
+
+
+# --- strict JSON types; JSON bodies only; every error reported -----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"robot": {"radius": "0.2", "speed": 0.5}}, "robot.radius"),
+        ({"robot": {"radius": 0.2, "speed": True}}, "robot.speed"),
+        ({"start": [True, False]}, "start[0]"),
+        ({"goal": ["4", 0]}, "goal[0]"),
+        ({"planner": {"time_budget_ms": True}}, "planner.time_budget_ms"),
+        ({"planner": {"time_budget_ms": 100.0}}, "planner.time_budget_ms"),
+        ({"planner": {"time_budget_ms": "100"}}, "planner.time_budget_ms"),
+        ({"request_id": 5}, "request_id"),
+        (
+            {"obstacles": [{"id": "c", "shape": {"type": "circle", "center": [2, 2], "radius": "1"}}]},
+            "obstacles[0].shape.radius",
+        ),
+    ],
+)
+def test_wire_types_are_strict_json(client: TestClient, change: dict[str, Any], field: str) -> None:
+    """A string is not a number, a boolean is not 1, an integer field takes no fraction."""
+    body = json.dumps({**SMALL, **change}).encode()
+    response = client.post("/v1/plan", content=body, headers=PLANNING_HEADERS)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field=field)
+    status, answer = core.handle_plan_bytes(body, settings=Settings())
+    assert (status, json.loads(answer)) == (422, response.json())
+
+
+def test_integers_are_still_numbers(client: TestClient) -> None:
+    body = {**SMALL, "robot": {"radius": 1, "clearance": 0, "speed": 2}, "start": [0, 0], "goal": [5, 0]}
+    assert client.post("/v1/plan", json={**body, "obstacles": []}).status_code == 200
+
+
+@pytest.mark.parametrize(
+    "content_type",
+    ["text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x", "text/json"],
+)
+@pytest.mark.parametrize("path", ["/v1/plan", "/v1/plan/batch", "/v1/plan.svg"])
+def test_a_body_not_declared_as_json_is_415_naming_its_type(
+    client: TestClient, content_type: str, path: str
+) -> None:
+    response = client.post(path, content=json.dumps(SMALL), headers={"content-type": content_type})
+    assert response.status_code == 415
+    media_type = content_type.partition(";")[0]
+    assert response.json() == error_body(
+        "unsupported_media_type",
+        f"the body is declared as {media_type!r}; this endpoint takes application/json "
+        "(send 'Content-Type: application/json')",
+    )
+    ErrorDocument.model_validate(response.json())
+
+
+def test_json_media_types_are_accepted(client: TestClient) -> None:
+    for content_type in ("application/json", "application/json; charset=utf-8", "application/vnd.x+json"):
+        response = client.post("/v1/plan", content=json.dumps(SMALL), headers={"content-type": content_type})
+        assert response.status_code == 200, content_type
+
+
+def test_every_validation_error_of_a_body_is_reported(client: TestClient) -> None:
+    body = {
+        "robot": {"radius": "0.2", "speed": 0.5},
+        "start": [True, 0],
+        "goal": [4, 0],
+        "planner": {"time_budget_ms": True},
+        "colour": "red",
+    }
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 422
+    document = response.json()
+    ErrorDocument.model_validate(document)
+    error = document["error"]
+    assert [e["field"] for e in error["errors"]] == [
+        "robot.radius",
+        "start[0]",
+        "planner.time_budget_ms",
+        "colour",
+    ]
+    assert error["field"] == "robot.radius"
+    assert error["message"] == (
+        "robot.radius: Input should be a valid number (and 3 more errors, listed in 'errors')"
+    )
+    assert error["errors"][3] == {"field": "colour", "message": "colour: Extra inputs are not permitted"}
+    status, answer = core.handle_plan_bytes(json.dumps(body).encode(), settings=Settings())
+    assert (status, json.loads(answer)) == (422, document)
+

@@ -423,3 +423,91 @@ def test_a_second_replica_on_a_taken_endpoint_joins_the_first() -> None:
                     assert reply.ok and reply.attachment == adapter.replica_id
         finally:
             second.close()
+
+
+# --- no request ends a planning thread; a replica without threads withdraws itself ----------------
+
+SURROGATE_ID = (
+    b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [4, 0], "request_id": "\\udfff"}'
+)
+
+
+def test_lone_surrogates_are_422_and_the_threads_go_on() -> None:
+    """Twice as many such bodies as planning threads, on both paths: every later query is answered."""
+    with replica(threads=2) as (adapter, listen), peer(listen) as session:
+        for _ in range(4):
+            reply = get_one(session, KEYS.plan, SURROGATE_ID)
+            assert reply == Reply(
+                False,
+                error_body(
+                    "invalid",
+                    "request_id: must be valid Unicode text; a lone surrogate (U+DFFF) is not",
+                    field="request_id",
+                ),
+                "application/json",
+                None,
+                None,
+            )
+        plans: list[dict[str, Any]] = []
+        subscriber = session.declare_subscriber(
+            KEYS.robot_plan("s1"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+        )
+        time.sleep(0.2)  # the subscription reaches the replica
+        for _ in range(4):
+            session.put(KEYS.robot_request("s1"), SURROGATE_ID, encoding=JSON)
+        _wait(lambda: len(plans) == 4, timeout=10)
+        assert {p["error"]["field"] for p in plans} == {"request_id"}
+        subscriber.undeclare()
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
+        assert adapter.state == "ok"
+
+
+def test_a_bug_in_answering_is_internal_and_the_thread_goes_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.zenoh_adapter as adapter_module
+
+    real = adapter_module.answer
+    calls = []
+
+    def flaky(payload: bytes, **kwargs: Any) -> Any:
+        calls.append(payload)
+        if len(calls) <= 2:
+            raise RuntimeError("a bug outside the core's own guard")
+        return real(payload, **kwargs)
+
+    monkeypatch.setattr(adapter_module, "answer", flaky)
+    with replica(threads=1) as (adapter, listen), peer(listen) as session:
+        for _ in range(2):
+            reply = get_one(session, KEYS.plan, json.dumps(SMALL).encode())
+            assert reply.document == error_body("internal", INTERNAL_MESSAGE)
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
+
+
+class _Fatal(BaseException):
+    """What no ``except Exception`` catches: the only way left for a planning thread to end."""
+
+
+def test_a_replica_whose_threads_died_is_not_ready_and_withdraws_its_token(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import service.zenoh_adapter as adapter_module
+
+    def fatal(payload: bytes, **kwargs: Any) -> Any:
+        raise _Fatal
+
+    monkeypatch.setattr(threading, "excepthook", lambda args: None)  # the deaths are the point
+    settings, listen = zenoh_settings(threads=2)
+    with TestClient(create_app(settings)) as client, peer(listen) as session:
+        assert client.get("/readyz").status_code == 200
+        adapter = client.app.state.detour.zenoh  # type: ignore[attr-defined]
+        monkeypatch.setattr(adapter_module, "answer", fatal)
+        for _ in range(2):  # each kills one thread; the querier gets no reply
+            assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+        _wait(lambda: adapter.state != "ok")
+        response = client.get("/readyz")
+        assert (response.status_code, response.json()) == (
+            503,
+            {"status": "not_ready", "checks": {"planner": "ok", "zenoh": "unavailable (no planning thread)"}},
+        )
+        _wait(lambda: not [r for r in session.liveliness().get("detour/replicas/*", timeout=1) if r.ok])
+        assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+        assert client.post("/v1/plan", json=SMALL).status_code == 200  # HTTP still serves
