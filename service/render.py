@@ -203,6 +203,13 @@ def _frame(env: Environment, plan: Plan | None, timeline: _Timeline) -> _Frame:
                 ys += [float(a[:, 1].min()), float(a[:, 1].max())]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
     span = max(x1 - x0, y1 - y0)
+    # A scene of one point (a plan that starts at its goal, a robot of a micrometre far from the
+    # origin) has no extent in float64: draw a small square around it rather than divide by zero.
+    least = 1e-9 * max(1.0, abs(x0), abs(x1), abs(y0), abs(y1))
+    if not span >= least:
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        span = least
+        x0, x1, y0, y1 = cx - span / 2, cx + span / 2, cy - span / 2, cy + span / 2
     x0, y0, x1, y1 = x0 - MARGIN * span, y0 - MARGIN * span, x1 + MARGIN * span, y1 + MARGIN * span
     span *= 1 + 2 * MARGIN
     scale = MAP_PX / span

@@ -650,3 +650,10 @@ def test_every_validation_error_of_a_body_is_reported(client: TestClient) -> Non
     status, answer = core.handle_plan_bytes(json.dumps(body).encode(), settings=Settings())
     assert (status, json.loads(answer)) == (422, document)
 
+
+def test_a_picture_of_a_scene_without_extent_is_drawn(client: TestClient) -> None:
+    """A plan that starts at its goal with a tiny robot has no extent in float64 (was a 500)."""
+    body = {"robot": {"radius": 1e-300, "speed": 1}, "start": [1e6, 1e6], "goal": [1e6, 1e6]}
+    response = client.post("/v1/plan.svg", json=body)
+    assert response.status_code == 200
+    assert response.text.startswith("<svg")
