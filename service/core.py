@@ -135,15 +135,18 @@ def budget_seconds(request: PlanRequest, settings: Settings) -> float:
 
 
 @functools.lru_cache(maxsize=4)
-def prepared_maps(capacity: int) -> PreparedMaps:
-    """The process's cache of prepared static maps (one per configured capacity)."""
-    return PreparedMaps(capacity)
+def prepared_maps(capacity: int, max_bytes: int) -> PreparedMaps:
+    """The process's cache of prepared static maps (one per configured capacity and size)."""
+    return PreparedMaps(capacity, max_bytes)
 
 
 def handle_plan(
     request: PlanRequest, *, settings: Settings | None = None, observer: PlanObserver | None = None
 ) -> Outcome:
     """Plan one validated request.
+
+    The request's budget runs from here: preparing (or waiting for) its static map and the query
+    share it, and nothing waits for another request's query.
 
     Returns
     -------
@@ -161,21 +164,23 @@ def handle_plan(
     except Exception as exc:  # every failure is a document; the table decides which
         return Outcome(*error_outcome(exc, request_id=rid))
     started = time.perf_counter()
+    deadline = started + budget
     seconds = 0.0
     try:
         try:
-            maps = prepared_maps(settings.prepared_maps)
-            with maps.use(
-                request, env, algorithm=options.algorithm, envelope=options.envelope, time_budget=budget
-            ) as prepared:
-                left = max(budget - (time.perf_counter() - started), 1e-3)
-                result = planner.plan(
-                    env,
-                    algorithm=options.algorithm,
-                    envelope=options.envelope,
-                    time_budget=left,
-                    prepared=prepared,
-                )
+            maps = prepared_maps(settings.prepared_maps, settings.prepared_maps_bytes)
+            prepared = maps.get(
+                request, env, algorithm=options.algorithm, envelope=options.envelope, deadline=deadline
+            )
+            result = planner.plan(
+                env,
+                algorithm=options.algorithm,
+                envelope=options.envelope,
+                time_budget=max(deadline - time.perf_counter(), 1e-3),
+                prepared=prepared,
+            )
+        except planner.BudgetExceeded as exc:
+            raise _timeout(budget, settings) from exc
         finally:
             seconds = time.perf_counter() - started
         document = plan_document(result, request_id=rid)
@@ -189,6 +194,15 @@ def handle_plan(
         error = outcome.document.get("error")
         observer.planned(options.algorithm, seconds, "ok" if error is None else str(error["code"]))
     return outcome
+
+
+def _timeout(budget: float, settings: Settings) -> planner.BudgetExceeded:
+    """The ``timeout`` error naming the budget the request had and how to get more."""
+    ms = round(budget * 1000)
+    return planner.BudgetExceeded(
+        f"planning did not finish within its time budget of {ms} ms; raise planner.time_budget_ms "
+        f"(this server allows up to {settings.max_time_budget_ms} ms) or simplify the environment"
+    )
 
 
 def handle_plan_object(

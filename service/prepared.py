@@ -2,29 +2,39 @@
 
 Robots of one site send the same map with every request; only start, goal and the moving
 obstacles change. Preparing envelopes and the visibility structure costs as much as a query or
-more, so the service keeps the last few prepared maps, keyed by a digest of exactly what they were
+more, so the service keeps the last prepared maps, keyed by a digest of exactly what they were
 built from: algorithm, envelope, robot radius and clearance, workspace and the static obstacles.
 
-A prepared map fills internal caches as queries run, which is not safe to do from two threads at
-once, so each entry carries a lock and queries on one map take turns; queries on different maps
-run in parallel.
+The cache is bounded twice: by ``capacity`` maps and by ``max_bytes``, an estimate of the memory the
+maps hold (:func:`estimate_bytes`); the least recently used go first, and a map larger than the
+whole byte budget is used for its request and not kept. A map whose preparation failed, or ran past
+the request's budget (a ``timeout`` answer), is never kept: one expensive hostile map must not stay
+and pile up with others.
+
+Preparation is single-flight: while one request prepares a map, the others that need the same map
+wait for it (within their own budget) instead of preparing it again. Queries take no lock: a
+prepared map is read-only for queries (the Python planner's only mutation is memoising
+neighbour lists in a dict, which is idempotent and safe under the GIL; the native kernel's maps are
+immutable), so many requests plan on one map at once and none waits behind another's query.
 """
 
 from __future__ import annotations
 
 import hashlib
+import sys
 import threading
+import time
 from collections import OrderedDict
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
 from pydantic import TypeAdapter
 
 import planner
 from schemas.environment import ObstacleIn, PlanRequest
 
-__all__ = ["PreparedMaps", "static_key"]
+__all__ = ["PreparedMaps", "static_key", "estimate_bytes"]
 
 _OBSTACLES = TypeAdapter(list[ObstacleIn])
 
@@ -39,53 +49,164 @@ def static_key(request: PlanRequest, algorithm: str, envelope: str) -> bytes:
     return h.digest()
 
 
+_MAX_OBJECTS = 2_000_000
+"""The estimate visits at most this many objects (a bound on its own cost)."""
+
+
+def estimate_bytes(prepared: object) -> int:
+    """An estimate of the memory a prepared map holds, in bytes.
+
+    A map that states its own size (an integer ``nbytes`` attribute, as a native kernel's map can)
+    is taken at its word. Otherwise the object graph is walked: numpy arrays count their buffers,
+    other objects :func:`sys.getsizeof`, through containers, ``__dict__`` and ``__slots__``; each
+    object once; at most :data:`_MAX_OBJECTS` of them (the walk stops there: a map that large is
+    over any sensible budget anyway).
+    """
+    stated = getattr(getattr(prepared, "static_map", None), "nbytes", None)
+    if isinstance(stated, int) and not isinstance(stated, bool):
+        return stated
+    seen: set[int] = set()
+    stack: list[Any] = [prepared]
+    total = 0
+    while stack and len(seen) < _MAX_OBJECTS:
+        obj = stack.pop()
+        if id(obj) in seen or isinstance(obj, type):
+            continue
+        seen.add(id(obj))
+        if isinstance(obj, np.ndarray):
+            total += sys.getsizeof(obj) + (obj.nbytes if obj.base is None else 0)
+            if obj.base is not None:
+                stack.append(obj.base)
+            if obj.dtype == object:
+                stack.extend(obj.ravel().tolist())
+            continue
+        total += sys.getsizeof(obj)
+        if isinstance(obj, str | bytes | int | float | bool | complex) or obj is None:
+            continue
+        if isinstance(obj, dict):
+            stack.extend(obj.keys())
+            stack.extend(obj.values())
+        elif isinstance(obj, list | tuple | set | frozenset):
+            stack.extend(obj)
+        else:
+            attributes = getattr(obj, "__dict__", None)
+            if attributes is not None:
+                stack.append(attributes)
+            for cls in type(obj).__mro__:
+                for name in cls.__dict__.get("__slots__", ()):
+                    value = getattr(obj, name, None)
+                    if value is not None:
+                        stack.append(value)
+    return total
+
+
 @dataclass
 class _Entry:
     prepared: planner.Prepared
-    lock: threading.Lock = field(default_factory=threading.Lock)
+    nbytes: int
+
+
+@dataclass
+class _Flight:
+    """A preparation under way; the requests that need the same map wait for ``done``."""
+
+    done: threading.Event = field(default_factory=threading.Event)
 
 
 class PreparedMaps:
-    """A thread-safe LRU cache of :class:`planner.Prepared` maps (``capacity`` 0 disables it)."""
+    """A thread-safe LRU cache of :class:`planner.Prepared` maps (``capacity`` 0 disables it).
 
-    def __init__(self, capacity: int) -> None:
+    Parameters
+    ----------
+    capacity
+        At most this many maps.
+    max_bytes
+        At most this many bytes of maps, by :func:`estimate_bytes`.
+    """
+
+    def __init__(self, capacity: int, max_bytes: int = 256 * 2**20) -> None:
         self.capacity = capacity
+        self.max_bytes = max_bytes
         self._entries: OrderedDict[bytes, _Entry] = OrderedDict()
+        self._flights: dict[bytes, _Flight] = {}
         self._lock = threading.Lock()
+        self.nbytes = 0
         self.hits = 0
         self.misses = 0
 
-    @contextmanager
-    def use(
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def get(
         self,
         request: PlanRequest,
         env: planner.Environment,
         *,
         algorithm: str,
         envelope: str | None,
-        time_budget: float,
-    ) -> Iterator[planner.Prepared | None]:
-        """The prepared map for ``request`` (prepared now on a miss), held for this query alone.
+        deadline: float,
+    ) -> planner.Prepared | None:
+        """The prepared map for ``request``: the cached one, or prepared now by ``deadline``.
 
-        Yields ``None`` when the cache is disabled: the planner then prepares by itself.
+        ``deadline`` is a :func:`time.perf_counter` instant: the request's budget. Returns ``None``
+        when the cache is disabled (the planner then prepares by itself).
+
+        Raises
+        ------
+        planner.BudgetExceeded
+            Preparing (or waiting for another request's preparation) would end past ``deadline``.
+        planner.PlannerError
+            Whatever :func:`planner.prepare` raises for this environment.
         """
         if self.capacity <= 0:
-            yield None
-            return
+            return None
         envelope = envelope or planner.DEFAULT_ENVELOPE[algorithm]
         key = static_key(request, algorithm, envelope)
-        with self._lock:
-            entry = self._entries.get(key)
-            if entry is not None:
-                self._entries.move_to_end(key)
-                self.hits += 1
-        if entry is None:
-            self.misses += 1
-            prepared = planner.prepare(env, algorithm=algorithm, envelope=envelope, time_budget=time_budget)
+        while True:
             with self._lock:
-                entry = self._entries.setdefault(key, _Entry(prepared))
-                self._entries.move_to_end(key)
-                while len(self._entries) > self.capacity:
-                    self._entries.popitem(last=False)
-        with entry.lock:
-            yield entry.prepared
+                entry = self._entries.get(key)
+                if entry is not None:
+                    self._entries.move_to_end(key)
+                    self.hits += 1
+                    return entry.prepared
+                flight = self._flights.get(key)
+                leading = flight is None
+                if flight is None:
+                    flight = self._flights[key] = _Flight()
+                    self.misses += 1
+            if leading:
+                return self._prepare(key, flight, env, algorithm, envelope, deadline)
+            # another request prepares this map: wait for it, within this request's budget; then
+            # take it from the cache, or (it failed, or was not kept) prepare it here
+            if not flight.done.wait(max(deadline - time.perf_counter(), 0.0)):
+                raise planner.BudgetExceeded("the time budget ran out while the map was being prepared")
+
+    def _prepare(
+        self,
+        key: bytes,
+        flight: _Flight,
+        env: planner.Environment,
+        algorithm: str,
+        envelope: str,
+        deadline: float,
+    ) -> planner.Prepared:
+        try:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                raise planner.BudgetExceeded("the time budget ran out before the map was prepared")
+            prepared = planner.prepare(env, algorithm=algorithm, envelope=envelope, time_budget=left)
+            if time.perf_counter() > deadline:  # a preparation that ignored its budget: not kept
+                raise planner.BudgetExceeded("the time budget ran out while the map was prepared")
+            size = estimate_bytes(prepared)
+            with self._lock:
+                if size <= self.max_bytes:
+                    self._entries[key] = _Entry(prepared, size)
+                    self.nbytes += size
+                    while len(self._entries) > self.capacity or self.nbytes > self.max_bytes:
+                        _, evicted = self._entries.popitem(last=False)
+                        self.nbytes -= evicted.nbytes
+            return prepared
+        finally:
+            with self._lock:
+                del self._flights[key]
+            flight.done.set()

@@ -137,6 +137,12 @@ class Settings(BaseSettings):
     prepared_maps: int = Field(
         32, ge=0, le=10_000, description="prepared static maps kept for requests that share them (0: off)"
     )
+    prepared_maps_bytes: int = Field(
+        256 * 2**20,
+        ge=0,
+        description="bytes of prepared maps kept at most (an estimate per map); the least recently "
+        "used go first, and a larger map is not kept",
+    )
     examples_dir: Path | None = Field(
         None, description="scenario files shown as request examples in /docs; default: the bundled ones"
     )

@@ -173,7 +173,14 @@ def test_budget_exceeded_is_503_timeout(planner_raising: Callable[[BaseException
     planner_raising(planner.BudgetExceeded("planning exceeded its time budget of 0.001 s"))
     recorder = Recorder()
     outcome = core.handle_plan_object(SMALL, settings=Settings(), observer=recorder)
-    assert outcome == (503, error_body("timeout", "planning exceeded its time budget of 0.001 s"))
+    assert outcome == (
+        503,
+        error_body(
+            "timeout",
+            "planning did not finish within its time budget of 1000 ms; raise planner.time_budget_ms "
+            "(this server allows up to 10000 ms) or simplify the environment",
+        ),
+    )
     assert [(a, c) for a, _, c in recorder.calls] == [("visibility", "timeout")]
 
 

@@ -315,10 +315,13 @@ def test_timeout_is_503(client: TestClient) -> None:
 
 def test_timeout_body_is_exact(client: TestClient, planner_raising: Callable[[BaseException], None]) -> None:
     planner_raising(planner.BudgetExceeded("planning exceeded its time budget of 0.001 s"))
-    response = client.post("/v1/plan", json={**SMALL, "request_id": "t"})
+    response = client.post("/v1/plan", json={**SMALL, "request_id": "t", "planner": {"time_budget_ms": 250}})
     assert response.status_code == 503
     assert response.json() == error_body(
-        "timeout", "planning exceeded its time budget of 0.001 s", request_id="t"
+        "timeout",
+        "planning did not finish within its time budget of 250 ms; raise planner.time_budget_ms "
+        "(this server allows up to 10000 ms) or simplify the environment",
+        request_id="t",
     )
 
 

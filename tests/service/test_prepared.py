@@ -3,13 +3,23 @@
 from __future__ import annotations
 
 import threading
+import time
+from typing import Any
 
+import pytest
+
+import planner
 from schemas.convert import to_environment
 from schemas.environment import PlanRequest
+from service import core
 from service.core import handle_plan
-from service.prepared import PreparedMaps, static_key
+from service.prepared import PreparedMaps, estimate_bytes, static_key
 from service.settings import Settings
 from tests.scenarios import load_document
+
+
+def _in(seconds: float) -> float:
+    return time.perf_counter() + seconds
 
 
 def request(name: str, **changes: object) -> PlanRequest:
@@ -49,10 +59,8 @@ def test_a_second_request_reuses_the_map_and_gets_the_same_plan() -> None:
     maps = PreparedMaps(4)
     req = request("paper-static")
     env = to_environment(req)
-    with maps.use(req, env, algorithm="visibility", envelope=None, time_budget=5.0) as first:
-        pass
-    with maps.use(req, env, algorithm="visibility", envelope=None, time_budget=5.0) as second:
-        pass
+    first = maps.get(req, env, algorithm="visibility", envelope=None, deadline=_in(5.0))
+    second = maps.get(req, env, algorithm="visibility", envelope=None, deadline=_in(5.0))
     assert first is second and (maps.hits, maps.misses) == (1, 1)
     plain = handle_plan(req, settings=Settings(prepared_maps=0)).document
     cached = handle_plan(req, settings=Settings(prepared_maps=8)).document
@@ -64,12 +72,11 @@ def test_the_cache_keeps_only_its_capacity() -> None:
     maps = PreparedMaps(1)
     for name in ("paper-static", "edge-u-trap", "paper-static"):
         req = request(name)
-        with maps.use(req, to_environment(req), algorithm="direction", envelope=None, time_budget=5.0):
-            pass
+        maps.get(req, to_environment(req), algorithm="direction", envelope=None, deadline=_in(5.0))
     assert (maps.hits, maps.misses) == (0, 3)
 
 
-def test_concurrent_queries_on_one_map_take_turns_and_agree() -> None:
+def test_concurrent_queries_on_one_map_agree() -> None:
     settings = Settings(prepared_maps=8)
     req = request("scale-100")
     lengths: list[float] = []
@@ -83,3 +90,119 @@ def test_concurrent_queries_on_one_map_take_turns_and_agree() -> None:
     for t in threads:
         t.join()
     assert len(lengths) == 4 and max(lengths) - min(lengths) < 1e-9
+
+
+# --- bounded by memory; nothing kept that failed or ran out of time -------------------------------
+
+
+@pytest.fixture(autouse=True)
+def _fresh_process_cache() -> None:
+    core.prepared_maps.cache_clear()
+
+
+def test_the_estimate_grows_with_the_map() -> None:
+    small, big = request("paper-static"), request("scale-100")
+    sizes = [
+        estimate_bytes(planner.prepare(to_environment(r), algorithm="visibility", envelope="exact"))
+        for r in (small, big)
+    ]
+    assert 0 < sizes[0] < sizes[1]
+
+
+def test_the_cache_keeps_only_its_byte_budget() -> None:
+    names = ("paper-static", "paper-partial", "edge-u-trap")
+    reqs = [request(n) for n in names]
+    sizes = [
+        estimate_bytes(planner.prepare(to_environment(r), algorithm="visibility", envelope="exact"))
+        for r in reqs
+    ]
+    maps = PreparedMaps(10, max_bytes=max(sizes[1] + sizes[2], sizes[0]))
+    for r in reqs:
+        maps.get(r, to_environment(r), algorithm="visibility", envelope=None, deadline=_in(5.0))
+    assert maps.nbytes <= maps.max_bytes and len(maps) < 3
+    tiny = PreparedMaps(10, max_bytes=min(sizes) - 1)  # every map is larger than the whole budget
+    for r in reqs:
+        assert tiny.get(r, to_environment(r), algorithm="visibility", envelope=None, deadline=_in(5.0))
+    assert (len(tiny), tiny.nbytes) == (0, 0)
+
+
+def test_a_preparation_past_its_budget_is_a_timeout_and_not_kept(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = planner.prepare
+    budgets: list[float] = []
+
+    def slow(*args: Any, time_budget: float | None = None, **kwargs: Any) -> Any:
+        assert time_budget is not None
+        budgets.append(time_budget)
+        time.sleep(time_budget + 0.05)  # a preparation that does not keep its budget
+        return real(*args, time_budget=None, **kwargs)
+
+    monkeypatch.setattr(planner, "prepare", slow)
+    settings = Settings(prepared_maps=8)
+    req = request("paper-static", planner={"time_budget_ms": 100})
+    outcome = handle_plan(req, settings=settings)
+    assert outcome.status == 503 and outcome.document["error"]["code"] == "timeout"
+    assert "100 ms" in outcome.document["error"]["message"]
+    assert len(budgets) == 1 and 0 < budgets[0] <= 0.1  # the request's budget went to prepare
+    assert len(core.prepared_maps(8, settings.prepared_maps_bytes)) == 0
+
+
+def test_a_failed_preparation_is_not_kept(monkeypatch: pytest.MonkeyPatch) -> None:
+    def failing(*args: Any, **kwargs: Any) -> Any:
+        raise planner.BudgetExceeded("prepare ran out")
+
+    monkeypatch.setattr(planner, "prepare", failing)
+    settings = Settings(prepared_maps=8)
+    outcome = handle_plan(request("paper-static"), settings=settings)
+    assert outcome.status == 503 and outcome.document["error"]["code"] == "timeout"
+    assert len(core.prepared_maps(8, settings.prepared_maps_bytes)) == 0
+
+
+def test_a_map_is_prepared_once_for_requests_that_arrive_together(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = planner.prepare
+    calls: list[int] = []
+
+    def slow(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        time.sleep(0.2)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "prepare", slow)
+    settings = Settings(prepared_maps=8)
+    req = request("paper-static")
+    statuses: list[int] = []
+    threads = [
+        threading.Thread(target=lambda: statuses.append(handle_plan(req, settings=settings).status))
+        for _ in range(4)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert statuses == [200] * 4 and len(calls) == 1
+
+
+def test_no_query_waits_for_another_query_on_the_same_map(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A query blocked inside the planner does not hold the map: another on it plans meanwhile."""
+    settings = Settings(prepared_maps=8)
+    req = request("paper-static")
+    assert handle_plan(req, settings=settings).status == 200  # the map is cached
+    real = planner.plan
+    entered, release = threading.Event(), threading.Event()
+
+    def plan(*args: Any, **kwargs: Any) -> Any:
+        if threading.current_thread().name == "held":
+            entered.set()
+            assert release.wait(10)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "plan", plan)
+    held = threading.Thread(target=lambda: handle_plan(req, settings=settings), name="held")
+    held.start()
+    try:
+        assert entered.wait(10)
+        started = time.perf_counter()
+        other = handle_plan(request("paper-static", planner={"time_budget_ms": 500}), settings=settings)
+        assert other.status == 200 and time.perf_counter() - started < 0.5
+    finally:
+        release.set()
+        held.join()
