@@ -141,9 +141,16 @@ def prepared_maps(capacity: int, max_bytes: int) -> PreparedMaps:
 
 
 def handle_plan(
-    request: PlanRequest, *, settings: Settings | None = None, observer: PlanObserver | None = None
+    request: PlanRequest,
+    *,
+    settings: Settings | None = None,
+    observer: PlanObserver | None = None,
+    deadline: float | None = None,
 ) -> Outcome:
     """Plan one validated request.
+
+    ``deadline`` (a :func:`time.perf_counter` instant) cuts the request's own budget short: a
+    batch's overall budget.
 
     The request's budget runs from here: preparing (or waiting for) its static map and the query
     share it, and nothing waits for another request's query.
@@ -164,10 +171,14 @@ def handle_plan(
     except Exception as exc:  # every failure is a document; the table decides which
         return Outcome(*error_outcome(exc, request_id=rid))
     started = time.perf_counter()
-    deadline = started + budget
+    own_deadline = started + budget
+    batch_cut = deadline is not None and deadline < own_deadline
+    deadline = deadline if deadline is not None and batch_cut else own_deadline
     seconds = 0.0
     try:
         try:
+            if time.perf_counter() >= deadline:  # a batch item the batch's budget did not reach
+                raise planner.BudgetExceeded("no time left to plan")
             maps = prepared_maps(settings.prepared_maps, settings.prepared_maps_bytes)
             prepared = maps.get(
                 request, env, algorithm=options.algorithm, envelope=options.envelope, deadline=deadline
@@ -180,7 +191,7 @@ def handle_plan(
                 prepared=prepared,
             )
         except planner.BudgetExceeded as exc:
-            raise _timeout(budget, settings) from exc
+            raise (_batch_timeout(settings) if batch_cut else _timeout(budget, settings)) from exc
         finally:
             seconds = time.perf_counter() - started
         document = plan_document(result, request_id=rid)
@@ -196,6 +207,14 @@ def handle_plan(
     return outcome
 
 
+def _batch_timeout(settings: Settings) -> planner.BudgetExceeded:
+    """The ``timeout`` of a batch item whose batch's overall budget ran out."""
+    return planner.BudgetExceeded(
+        f"the batch's overall time budget of {settings.max_batch_budget_ms} ms ran out before this "
+        "item was planned; send fewer or cheaper items per batch"
+    )
+
+
 def _timeout(budget: float, settings: Settings) -> planner.BudgetExceeded:
     """The ``timeout`` error naming the budget the request had and how to get more."""
     ms = round(budget * 1000)
@@ -206,7 +225,11 @@ def _timeout(budget: float, settings: Settings) -> planner.BudgetExceeded:
 
 
 def handle_plan_object(
-    obj: Any, *, settings: Settings | None = None, observer: PlanObserver | None = None
+    obj: Any,
+    *,
+    settings: Settings | None = None,
+    observer: PlanObserver | None = None,
+    deadline: float | None = None,
 ) -> Outcome:
     """Validate a parsed JSON value as a :class:`PlanRequest`, then :func:`handle_plan` it."""
     try:
@@ -214,7 +237,7 @@ def handle_plan_object(
     except ValidationError as exc:
         errors = _errors_as_http(obj) or list(exc.errors())
         return Outcome(*error_outcome(from_validation_errors(errors), request_id=request_id_of(obj)))
-    return handle_plan(request, settings=settings, observer=observer)
+    return handle_plan(request, settings=settings, observer=observer, deadline=deadline)
 
 
 def _errors_as_http(obj: Any) -> list[Any]:
@@ -280,6 +303,10 @@ def handle_batch(
 ) -> Outcome:
     """Plan each raw item independently, in order; one bad item fails alone.
 
+    The whole batch has one budget, ``settings.max_batch_budget_ms``, from its start: each item
+    plans within its own budget and what is left of the batch's; items reached after the batch's
+    budget ran out are answered ``timeout`` without planning (invalid ones still ``invalid``).
+
     Returns ``200`` with ``{"status": "ok", "results": [...]}``, each result what
     :func:`handle_plan_object` gives for that item, or ``413`` for more items than ``max_batch``.
     """
@@ -290,7 +317,11 @@ def handle_batch(
             field="requests",
         )
         return Outcome(*error_outcome(exc))
-    results = [handle_plan_object(item, settings=settings, observer=observer).document for item in items]
+    deadline = time.perf_counter() + settings.max_batch_budget_ms / 1000.0
+    results = [
+        handle_plan_object(item, settings=settings, observer=observer, deadline=deadline).document
+        for item in items
+    ]
     return Outcome(200, {"status": "ok", "results": results})
 
 

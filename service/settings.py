@@ -121,7 +121,14 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(2_000_000, ge=1)
     max_obstacles: int = Field(10_000, ge=0, le=DEFAULT_LIMITS.max_obstacles)
     max_polygon_points: int = Field(10_000, ge=3, le=DEFAULT_LIMITS.max_polygon_points)
-    max_batch: int = Field(100, ge=1, le=MAX_BATCH)
+    max_batch: int = Field(
+        100, ge=1, le=MAX_BATCH, description="items of one batch at most; more is 413 'too_large'"
+    )
+    max_batch_budget_ms: int = Field(
+        10_000,
+        ge=1,
+        description="one overall time budget per batch; items it does not reach are 'timeout'",
+    )
     default_time_budget_ms: int = Field(1_000, ge=1, description="when a request names none")
     max_time_budget_ms: int = Field(10_000, ge=1, description="the most a request may ask for")
     max_in_flight: int = Field(

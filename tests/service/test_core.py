@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -243,3 +244,35 @@ def test_batch_mixes_good_and_bad_items_in_order() -> None:
     assert_error(results[3], "invalid")
     assert results[4]["error"]["code"] == "no_path" and results[4]["request_id"] == "walled"
     assert_valid_plan(load_environment("paper-static"), results[0])
+
+
+def test_a_batch_has_one_overall_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ten items of 100 ms each under a 250 ms batch budget: the batch answers in about 250 ms."""
+    real = planner.plan
+
+    def slow(*args: Any, **kwargs: Any) -> Any:
+        time.sleep(min(0.1, kwargs["time_budget"]))
+        if kwargs["time_budget"] < 0.1:
+            raise planner.BudgetExceeded("ran out")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planner, "plan", slow)
+    settings = Settings(max_batch_budget_ms=250, prepared_maps=0)
+    items = [{**SMALL, "request_id": str(i), "planner": {"time_budget_ms": 1000}} for i in range(10)]
+    items.insert(5, {**SMALL, "robot": {"radius": "big", "speed": 1}, "request_id": "bad"})
+    started = time.perf_counter()
+    outcome = core.handle_batch(items, settings=settings)
+    elapsed = time.perf_counter() - started
+    assert outcome.status == 200 and elapsed < 0.6
+    results = outcome.document["results"]
+    codes = [r["status"] if r["status"] == "ok" else r["error"]["code"] for r in results]
+    assert codes[0] == "ok" and codes[5] == "invalid"  # an invalid item is still named as such
+    first_timeout = codes.index("timeout")
+    assert first_timeout <= 3
+    assert all(c == "timeout" for i, c in enumerate(codes[first_timeout:], first_timeout) if i != 5)
+    assert results[-1] == error_body(
+        "timeout",
+        "the batch's overall time budget of 250 ms ran out before this item was planned; "
+        "send fewer or cheaper items per batch",
+        request_id="9",
+    )
