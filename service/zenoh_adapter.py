@@ -19,7 +19,8 @@ Answers are the documents of HTTP, made by the same pure ``bytes -> bytes`` step
 reply; every error is ``reply_err`` with HTTP's error document (encoding ``application/json``).
 Normal replies carry the replica id as their attachment (how a client, or a test, sees who answered).
 
-Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback copies the
+Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback refuses a
+payload beyond the body limit by its length (``too_large``, before copying it), copies any other
 payload into a bounded queue with a non-blocking put and returns; :attr:`ZenohSettings.threads`
 threads drain it. When the queue is full the callback answers ``overloaded`` at once. Zenoh's own
 ``FifoChannel`` is not used because a full one blocks the Zenoh thread that pushes into it — the
@@ -39,14 +40,23 @@ import pydantic_core
 import zenoh
 
 from . import core
-from .errors import Overloaded, error_outcome, request_id_of
+from .errors import Overloaded, TooLarge, error_outcome, request_id_of
 from .metrics import Metrics
 from .replicas import LiveReplicas, owner_of
 from .settings import Settings
 from .zenoh_config import open_session
 from .zenoh_keys import Keys
 
-__all__ = ["Answer", "ZenohAdapter", "answer", "refusal", "JSON", "BUSY_MESSAGE", "STOPPING_MESSAGE"]
+__all__ = [
+    "Answer",
+    "ZenohAdapter",
+    "answer",
+    "refusal",
+    "too_large",
+    "JSON",
+    "BUSY_MESSAGE",
+    "STOPPING_MESSAGE",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -91,6 +101,14 @@ def refusal(payload: bytes, message: str = BUSY_MESSAGE) -> Answer:
         except ValueError:
             pass
     status, document = error_outcome(Overloaded(message), request_id=rid)
+    return Answer(ok=False, body=core.dump_document(document), status=status)
+
+
+def too_large(size: int, limit: int) -> Answer:
+    """The ``too_large`` answer for a payload beyond the body limit (cheap: nothing is parsed)."""
+    status, document = error_outcome(
+        TooLarge(f"the body has {size} bytes; this server accepts at most {limit}")
+    )
     return Answer(ok=False, body=core.dump_document(document), status=status)
 
 
@@ -253,6 +271,10 @@ class ZenohAdapter:
     def _on_query(self, reply_key: str) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload
+            size = len(payload) if payload is not None else 0
+            if size > self.settings.max_body_bytes:  # refused before it is copied or queued
+                self._send(_Job(b"", query, reply_key), too_large(size, self.settings.max_body_bytes))
+                return
             self._submit(_Job(payload.to_bytes() if payload is not None else b"", query, reply_key))
 
         return on_query
@@ -262,6 +284,10 @@ class ZenohAdapter:
             return
         robot = self.keys.robot_of(str(sample.key_expr))
         if robot is not None and self.owns(robot):
+            size = len(sample.payload)  # ZBytes' length: no copy
+            if size > self.settings.max_body_bytes:
+                self._send(_Job(b"", robot=robot), too_large(size, self.settings.max_body_bytes))
+                return
             self._submit(_Job(sample.payload.to_bytes(), robot=robot))
 
     def _submit(self, job: _Job) -> None:

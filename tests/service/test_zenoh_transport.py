@@ -511,3 +511,29 @@ def test_a_replica_whose_threads_died_is_not_ready_and_withdraws_its_token(
         _wait(lambda: not [r for r in session.liveliness().get("detour/replicas/*", timeout=1) if r.ok])
         assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
         assert client.post("/v1/plan", json=SMALL).status_code == 200  # HTTP still serves
+
+
+def test_an_oversized_payload_is_refused_before_it_is_queued(monkeypatch: pytest.MonkeyPatch) -> None:
+    queued: list[int] = []
+    real_submit = ZenohAdapter._submit
+
+    def submit(self: ZenohAdapter, job: Any) -> None:
+        queued.append(len(job.payload))
+        real_submit(self, job)
+
+    monkeypatch.setattr(ZenohAdapter, "_submit", submit)
+    big = json.dumps({**SMALL, "description": "x" * 5000}).encode()
+    expected = error_body("too_large", f"the body has {len(big)} bytes; this server accepts at most 2000")
+    with replica(threads=1, max_body_bytes=2000) as (adapter, listen), peer(listen) as session:
+        assert get_one(session, KEYS.plan, big) == Reply(False, expected, "application/json", None, None)
+        plans: list[dict[str, Any]] = []
+        subscriber = session.declare_subscriber(
+            KEYS.robot_plan("big"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+        )
+        time.sleep(0.2)  # the subscription reaches the replica
+        session.put(KEYS.robot_request("big"), big, encoding=JSON)
+        _wait(lambda: len(plans) == 1)
+        assert plans == [expected]
+        subscriber.undeclare()
+        assert queued == []
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok and len(queued) == 1
