@@ -45,6 +45,7 @@ ErrorCode = Literal[
     "unauthorized",
     "overloaded",
     "unsupported_media_type",
+    "request_timeout",
     "not_found",
     "method_not_allowed",
     "internal",

@@ -169,6 +169,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         max_body_bytes=settings.max_body_bytes,
         max_in_flight=settings.max_in_flight,
         metrics=metrics,
+        body_timeout=settings.body_timeout_s,
     )
     if settings.cors_origins:  # added last, so outermost: even a 413 carries the CORS headers
         app.add_middleware(

@@ -245,6 +245,10 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             log_config=_log_config(settings.log_level),
             access_log=False,  # the service logs each request itself, with the plan's compute time
             server_header=False,
+            # head size and read time limits (service.protocol); the body's are the middleware's
+            http="service.protocol:GuardedHttpToolsProtocol",
+            timeout_keep_alive=settings.keep_alive_timeout_s,
+            h11_max_incomplete_event_size=settings.max_header_bytes,  # should h11 ever be chosen
         )
     return 0
 

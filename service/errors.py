@@ -30,6 +30,8 @@ __all__ = [
     "InvalidRequest",
     "TooLarge",
     "UnsupportedMediaType",
+    "SlowRequest",
+    "HeadTooLarge",
     "Unauthorized",
     "Overloaded",
     "lookup",
@@ -75,6 +77,14 @@ class UnsupportedMediaType(ServiceError):
     """The body is declared as something other than JSON (``text/plain``, a form, ...)."""
 
 
+class SlowRequest(ServiceError):
+    """The request's head or body did not arrive within the server's read timeout."""
+
+
+class HeadTooLarge(ServiceError):
+    """The request line and headers are beyond the server's limit."""
+
+
 class Unauthorized(ServiceError):
     """A bearer token is required and the request did not carry the right one."""
 
@@ -104,6 +114,8 @@ ERROR_TABLE: Mapping[type[BaseException], ErrorKind] = MappingProxyType(
         MalformedBody: ErrorKind(422, "invalid"),
         InvalidRequest: ErrorKind(422, "invalid"),
         TooLarge: ErrorKind(413, "too_large"),
+        HeadTooLarge: ErrorKind(431, "too_large"),
+        SlowRequest: ErrorKind(408, "request_timeout"),
         UnsupportedMediaType: ErrorKind(415, "unsupported_media_type"),
         Unauthorized: ErrorKind(401, "unauthorized"),
         Overloaded: ErrorKind(503, "overloaded"),
@@ -118,6 +130,7 @@ HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
         401: "unauthorized",
         404: "not_found",
         405: "method_not_allowed",
+        408: "request_timeout",
         413: "too_large",
         415: "unsupported_media_type",
         422: "invalid",

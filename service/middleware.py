@@ -3,6 +3,8 @@
 Pure ASGI rather than Starlette's ``BaseHTTPMiddleware``: it costs a few microseconds a request and
 does not wrap the response stream. In order, for each HTTP request:
 
+0. the body is read whole first, within ``body_timeout`` seconds (else ``408 request_timeout``),
+   and only then does the request count as in flight;
 1. more than ``max_in_flight`` requests in this process: ``503 overloaded`` at once for a ``/v1``
    route (health, readiness and metrics always answer, so a busy server is not taken for a dead one);
 2. a ``/v1`` body declared as anything but JSON (``text/plain``, a form): ``415
@@ -21,10 +23,11 @@ import logging
 import time
 from typing import Any
 
+import anyio
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .core import dump_document
-from .errors import Overloaded, ServiceError, TooLarge, UnsupportedMediaType, error_outcome
+from .errors import Overloaded, ServiceError, SlowRequest, TooLarge, UnsupportedMediaType, error_outcome
 from .metrics import Metrics
 
 __all__ = ["ServiceMiddleware", "COMPUTE_MS_KEY"]
@@ -40,10 +43,19 @@ _BODY_METHODS = frozenset({"POST", "PUT", "PATCH"})
 class ServiceMiddleware:
     """See the module docstring."""
 
-    def __init__(self, app: ASGIApp, *, max_body_bytes: int, max_in_flight: int, metrics: Metrics) -> None:
+    def __init__(
+        self,
+        app: ASGIApp,
+        *,
+        max_body_bytes: int,
+        max_in_flight: int,
+        metrics: Metrics,
+        body_timeout: float = 30.0,
+    ) -> None:
         self.app = app
         self.max_body_bytes = max_body_bytes
         self.max_in_flight = max_in_flight
+        self.body_timeout = body_timeout
         self.metrics = metrics
         self.in_flight = 0
 
@@ -61,18 +73,29 @@ class ServiceMiddleware:
             await send(message)
 
         scope.setdefault("state", {})  # so an endpoint's request.state is this very dict
-        self.in_flight += 1
-        self.metrics.in_flight.inc()
         try:
-            if self.in_flight > self.max_in_flight and scope["path"].startswith("/v1/"):
-                await _reply(send_and_note, Overloaded("the server is busy; retry shortly"), retry=True)
-            else:
-                body_receive = await self._limited(scope, receive, send_and_note)
-                if body_receive is not None:
+            # The body is read whole (within its time limit) before the request counts as in
+            # flight: a client trickling its body holds a connection, never a planning slot.
+            try:
+                with anyio.fail_after(self.body_timeout):
+                    body_receive = await self._limited(scope, receive, send_and_note)
+            except TimeoutError:
+                slow = SlowRequest(f"the request's body did not arrive within {self.body_timeout:g} s")
+                await _reply(send_and_note, slow)
+                return
+            if body_receive is None:
+                return
+            self.in_flight += 1
+            self.metrics.in_flight.inc()
+            try:
+                if self.in_flight > self.max_in_flight and scope["path"].startswith("/v1/"):
+                    await _reply(send_and_note, Overloaded("the server is busy; retry shortly"), retry=True)
+                else:
                     await self.app(scope, body_receive, send_and_note)
+            finally:
+                self.in_flight -= 1
+                self.metrics.in_flight.dec()
         finally:
-            self.in_flight -= 1
-            self.metrics.in_flight.dec()
             self._record(scope, status, time.perf_counter() - started)
 
     async def _limited(self, scope: Scope, receive: Receive, send: Send) -> Receive | None:

@@ -15,7 +15,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
@@ -77,13 +77,16 @@ def detour_serve(
     port: int | None = None,
     output: IO[bytes] | None = None,
     timeout: float = 60.0,
+    environment: Mapping[str, str] | None = None,
 ) -> Iterator[tuple[subprocess.Popen[bytes], int]]:
     """``detour serve --port PORT ARGS...`` until the block ends: yields (process, HTTP port).
 
-    ``DETOUR_*`` variables of this process are not passed on, so only ``args`` configure it.
+    ``DETOUR_*`` variables of this process are not passed on, so only ``args`` and
+    ``environment`` (variables set for the child) configure it.
     """
     port = port or free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("DETOUR_")}
+    env.update(environment or {})
     process = subprocess.Popen(
         [*detour_command(), "serve", "--port", str(port), *args],
         env=env,

@@ -119,6 +119,18 @@ class Settings(BaseSettings):
     cors_origins: CommaList = Field(default_factory=list)
 
     max_body_bytes: int = Field(2_000_000, ge=1)
+    max_header_bytes: int = Field(
+        16_384, ge=1024, description="request line and headers at most; beyond, 431 (detour serve)"
+    )
+    header_timeout_s: float = Field(
+        10.0, gt=0, description="a request's head must arrive within this; else 408 (detour serve)"
+    )
+    body_timeout_s: float = Field(
+        30.0, gt=0, description="a request's body must arrive within this; else 408"
+    )
+    keep_alive_timeout_s: float = Field(
+        5.0, gt=0, description="an idle keep-alive connection is closed after this (detour serve)"
+    )
     max_obstacles: int = Field(10_000, ge=0, le=DEFAULT_LIMITS.max_obstacles)
     max_polygon_points: int = Field(10_000, ge=3, le=DEFAULT_LIMITS.max_polygon_points)
     max_batch: int = Field(
