@@ -149,6 +149,8 @@ class DetourClient:
         How long a replica that did not answer is tried only after the others (s; Zenoh's lease).
     discovery_timeout
         How long to wait for live replicas when none is known yet (s).
+    credentials
+        ``(user, password)`` for replicas that require Zenoh's user/password authentication.
     """
 
     def __init__(
@@ -162,6 +164,7 @@ class DetourClient:
         suspect_seconds: float = 10.0,
         discovery_timeout: float = 1.0,
         mode: Literal["peer", "client"] = "peer",
+        credentials: tuple[str, str] | None = None,
     ) -> None:
         if isinstance(session_or_endpoints, zenoh.Session):
             self.session, self._owns_session = session_or_endpoints, False
@@ -171,7 +174,7 @@ class DetourClient:
                 if isinstance(session_or_endpoints, str)
                 else list(session_or_endpoints)
             )
-            self.session = zenoh.open(client_config(endpoints, mode=mode))
+            self.session = zenoh.open(client_config(endpoints, mode=mode, credentials=credentials))
             self._owns_session = True
         self.keys = Keys(prefix)
         self.timeout = timeout

@@ -84,12 +84,16 @@ class ZenohSettings(BaseModel):
 
 
 class _ZenohEndpointAliases(PydanticBaseSettingsSource):
-    """``DETOUR_ZENOH_LISTEN`` / ``DETOUR_ZENOH_CONNECT``: the names the Zenoh issue promises.
+    """``DETOUR_ZENOH_LISTEN`` / ``_CONNECT`` / ``_CONFIG``: the short names of the Zenoh issues.
 
     Ranked below the regular environment source, so ``DETOUR_ZENOH__LISTEN`` wins over its alias.
     """
 
-    ALIASES = {"DETOUR_ZENOH_LISTEN": "listen", "DETOUR_ZENOH_CONNECT": "connect"}
+    ALIASES = {
+        "DETOUR_ZENOH_LISTEN": "listen",
+        "DETOUR_ZENOH_CONNECT": "connect",
+        "DETOUR_ZENOH_CONFIG": "config_file",
+    }
 
     def get_field_value(self, field: FieldInfo, field_name: str) -> tuple[Any, str, bool]:
         return None, field_name, False  # unused: __call__ reads the two variables itself

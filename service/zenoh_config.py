@@ -124,14 +124,27 @@ def build_config(
     return config
 
 
-def client_config(connect: Sequence[str], *, mode: str = "peer", listen: Sequence[str] = ()) -> zenoh.Config:
-    """A configuration for a robot-side or test session: explicit endpoints only, no scouting."""
+def client_config(
+    connect: Sequence[str],
+    *,
+    mode: str = "peer",
+    listen: Sequence[str] = (),
+    credentials: tuple[str, str] | None = None,
+) -> zenoh.Config:
+    """A configuration for a robot-side or test session: explicit endpoints only, no scouting.
+
+    ``credentials`` (user, password) authenticate the session to a replica whose Zenoh config file
+    requires Zenoh's user/password authentication (``transport/auth/usrpwd``; see ``docs/zenoh.md``).
+    """
     config = zenoh.Config()
     for key, value in SAFETY_KEYS.items():
         _put(config, key, value)
     _put(config, "mode", mode)
     _put(config, "listen/endpoints", list(listen))
     _put(config, "connect/endpoints", list(connect))
+    if credentials is not None:
+        _put(config, "transport/auth/usrpwd/user", credentials[0])
+        _put(config, "transport/auth/usrpwd/password", credentials[1])
     return config
 
 

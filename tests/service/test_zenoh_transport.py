@@ -23,6 +23,7 @@ from service.client import DetourClient
 from service.errors import INTERNAL_MESSAGE
 from service.settings import Settings
 from service.zenoh_adapter import BUSY_MESSAGE, JSON, ZenohAdapter
+from service.zenoh_config import client_config
 from service.zenoh_keys import Keys
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
@@ -537,3 +538,41 @@ def test_an_oversized_payload_is_refused_before_it_is_queued(monkeypatch: pytest
         subscriber.undeclare()
         assert queued == []
         assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok and len(queued) == 1
+
+
+# --- access control: Zenoh's own user/password authentication -----------------------------------
+
+
+def test_user_password_authentication_from_the_zenoh_config_file(tmp_path: Any) -> None:
+    """Only a session with the right credentials reaches a replica whose config file requires them."""
+    users = tmp_path / "users.txt"
+    users.write_text("robot-7:s3cret\n")
+    config = tmp_path / "zenoh.json5"
+    config.write_text(
+        json.dumps(
+            {
+                "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+                "transport": {"auth": {"usrpwd": {"dictionary_file": str(users)}}},
+            }
+        )
+    )
+    with replica(config_file=config) as (adapter, listen):
+        authenticated = zenoh.open(client_config([listen], mode="client", credentials=("robot-7", "s3cret")))
+        try:
+            reply = get_one(authenticated, KEYS.plan, json.dumps(SMALL).encode())
+            assert reply.ok and reply.attachment == adapter.replica_id
+        finally:
+            authenticated.close()
+        for credentials in (None, ("robot-7", "wrong"), ("intruder", "s3cret")):
+            with pytest.raises(zenoh.ZError):  # the replica refuses the connection
+                zenoh.open(client_config([listen], mode="client", credentials=credentials)).close()
+            peer_session = zenoh.open(client_config([listen], mode="peer", credentials=credentials))
+            try:  # a peer opens anyway (it would listen), but nothing of the replica reaches it
+                assert list(peer_session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+            finally:
+                peer_session.close()
+        client = DetourClient([listen], mode="client", credentials=("robot-7", "s3cret"))
+        try:
+            assert client.plan(SMALL)["status"] == "ok"
+        finally:
+            client.close()
