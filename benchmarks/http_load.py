@@ -3,6 +3,7 @@
     python -m benchmarks.http_load                      # paper-static, 2 workers, 5 s per level
     python -m benchmarks.http_load --duration 10 --concurrency 1 8 64 128
     python -m benchmarks.http_load --url http://127.0.0.1:8000   # drive a server already running
+    python -m benchmarks.http_load --bare                # and a bare FastAPI app, in the same run
 
 Starts ``detour serve --workers 2`` on a free loopback port (unless ``--url``), waits until it is
 ready, drives it with an asynchronous HTTP client (aiohttp: a light client matters, since it shares
@@ -16,6 +17,7 @@ import argparse
 import asyncio
 import json
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Iterator, Sequence
@@ -26,7 +28,7 @@ from urllib.parse import urlsplit
 
 import aiohttp
 
-from service.process import detour_serve, wait_until_ready
+from service.process import detour_serve, free_port, stop, wait_until_ready
 
 __all__ = ["Level", "drive", "main"]
 
@@ -106,6 +108,22 @@ def _wait_ready(base: str, timeout: float) -> None:
 
 
 @contextmanager
+def _bare_server(workers: int) -> Iterator[str]:
+    """The bare FastAPI app (:mod:`benchmarks.bare_app`) under the same uvicorn, stopped by its PID."""
+    port = free_port()
+    command = [
+        sys.executable, "-m", "uvicorn", "benchmarks.bare_app:app", "--host", "127.0.0.1",
+        "--port", str(port), "--workers", str(workers), "--log-level", "warning", "--no-access-log",
+    ]  # fmt: skip
+    process = subprocess.Popen(command, cwd=ROOT, start_new_session=True)
+    try:
+        wait_until_ready(port, process, 60.0)
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        stop(process)
+
+
+@contextmanager
 def _server(workers: int, log_level: str) -> Iterator[str]:
     """``detour serve`` on a free loopback port, stopped by its PID however the benchmark ends."""
     # HTTP only (Zenoh would listen on its fixed default port; benchmarks/zenoh_rtt.py covers it)
@@ -147,6 +165,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log-level", default="warning", help="of the server started (default warning)")
     parser.add_argument("--url", help="benchmark this running server (loopback only) instead of starting one")
+    parser.add_argument(
+        "--bare",
+        action="store_true",
+        help="also measure a bare FastAPI app (benchmarks/bare_app.py) under the same uvicorn, same run",
+    )
     args = parser.parse_args(argv)
     if not 0 < args.duration <= 120:
         parser.error("--duration must be in (0, 120] seconds")
@@ -169,6 +192,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     planner = args.algorithm or "the scenario's planner"
     print(f"{args.scenario.name} ({planner}), {args.duration:g} s per level, {where}, {os.cpu_count()} CPUs")
     print(format_levels(levels))
+    if args.bare:
+        with _bare_server(args.workers) as bare_base:
+            bare = _run(bare_base, body, args)
+        print(f"bare FastAPI app (benchmarks/bare_app.py), uvicorn --workers {args.workers}, same body")
+        print(format_levels(bare))
+        for mine, floor in zip(levels, bare, strict=True):
+            share = mine.plans_per_second / floor.plans_per_second if floor.plans_per_second else 0.0
+            print(f"{mine.clients:>7} clients: Detour {share:.0%} of the bare app's requests/s")
+    try:
+        load = os.getloadavg()
+        print(f"load average after the run: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    except OSError:
+        pass
     return 1 if any(r.errors for r in levels) else 0
 
 
