@@ -135,6 +135,8 @@ class ServiceMiddleware:
         route = scope.get("route")
         endpoint = getattr(route, "path", None) or "unmatched"
         self.metrics.requests.labels(endpoint, str(status)).inc()
+        if not logger.isEnabledFor(logging.INFO):  # the record's fields cost more than the check
+            return
         state: dict[str, Any] = scope.get("state") or {}
         compute_ms = state.get(COMPUTE_MS_KEY)
         duration_ms = seconds * 1000.0
