@@ -78,7 +78,7 @@ def test_the_cache_keeps_only_its_capacity() -> None:
 
 def test_concurrent_queries_on_one_map_agree() -> None:
     settings = Settings(prepared_maps=8)
-    req = request("scale-100")
+    req = request("scale-100", planner={"time_budget_ms": 10_000})  # four share one GIL
     lengths: list[float] = []
 
     def run() -> None:
