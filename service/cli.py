@@ -70,7 +70,7 @@ def plan_file(
 ) -> core.Outcome:
     """Plan the scenario file at ``path``; options given here replace the file's ``planner`` ones."""
     try:
-        obj = pydantic_core.from_json(path.read_bytes())
+        obj = pydantic_core.from_json(sys.stdin.buffer.read() if str(path) == "-" else path.read_bytes())
     except OSError as exc:
         return core.Outcome(*error_outcome(InvalidRequest(f"cannot read {path}: {exc.strerror or exc}")))
     except ValueError as exc:
@@ -253,16 +253,61 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _exit_codes_text() -> str:
+    """The exit statuses, for ``--help`` (from :data:`EXIT_CODES`, so the two never disagree)."""
+    by_status: dict[int, list[str]] = {0: ["a plan"]}
+    for code, status in EXIT_CODES.items():
+        by_status.setdefault(status, []).append(code)
+    by_status.setdefault(2, []).append("an unreadable file or bad arguments")
+    by_status[EXIT_INTERNAL] = ["an internal error"]
+    lines = [f"  {status}  {', '.join(what)}" for status, what in sorted(by_status.items())]
+    return "exit status (detour plan):\n" + "\n".join(lines)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("detour")
+    except PackageNotFoundError:
+        return "0"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``detour``."""
-    parser = argparse.ArgumentParser(prog="detour", description="Path planning for disc robots.")
+    parser = argparse.ArgumentParser(
+        prog="detour",
+        description="Path planning for disc robots.",
+        epilog=_exit_codes_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"detour {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    plan = commands.add_parser("plan", help="plan one scenario file and print the plan document")
-    plan.add_argument("scenario", type=Path, metavar="SCENARIO.json")
-    plan.add_argument("--algorithm", choices=("visibility", "direction"))
-    plan.add_argument("--envelope", choices=("exact", "box"))
-    plan.add_argument("--time-budget-ms", type=int, metavar="N")
+    plan = commands.add_parser(
+        "plan",
+        help="plan one scenario file and print the plan document",
+        epilog=_exit_codes_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    plan.add_argument("scenario", type=Path, metavar="SCENARIO.json", help="the scenario file; - reads stdin")
+    plan.add_argument(
+        "--algorithm",
+        choices=("visibility", "direction"),
+        help="default: the file's planner.algorithm, else visibility",
+    )
+    plan.add_argument(
+        "--envelope",
+        choices=("exact", "box"),
+        help="default: the file's planner.envelope, else the algorithm's (exact for visibility, box "
+        "for direction, which takes box only)",
+    )
+    plan.add_argument(
+        "--time-budget-ms",
+        type=int,
+        metavar="N",
+        help="default: the file's planner.time_budget_ms, else DETOUR_DEFAULT_TIME_BUDGET_MS (1000)",
+    )
     plan.add_argument(
         "-o", "--output", type=Path, metavar="FILE", help="write the document here, not to stdout"
     )
@@ -309,7 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``detour`` console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "algorithm", None) == "direction" and getattr(args, "envelope", None) == "exact":
+        parser.error("--algorithm direction works on the paper's box envelopes only: drop --envelope exact")
     if args.command != "serve":
         logging.basicConfig(level=logging.WARNING, format="detour: %(levelname)s: %(name)s: %(message)s")
     status: int = args.run(args)

@@ -184,3 +184,43 @@ def test_compare_prints_both_planners(capsys: pytest.CaptureFixture[str]) -> Non
     rows = [line.split() for line in out.splitlines()[1:]]
     assert [r[:3] for r in rows] == [["visibility", "exact", "ok"], ["direction", "box", "ok"]]
     assert float(rows[0][3]) <= float(rows[1][3]) + 1e-9  # the shortest path is never longer
+
+
+# --- conventions: --version, defaults and exit codes in --help, stdin, parse-time refusals ---------
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(["--version"])
+    assert stopped.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("detour ") and out.strip() != "detour"
+
+
+def test_help_lists_defaults_and_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        cli.main(["plan", "--help"])
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines where it likes
+    for default in ("else visibility", "exact for visibility", "DETOUR_DEFAULT_TIME_BUDGET_MS (1000)"):
+        assert default in out
+    for code, status in cli.EXIT_CODES.items():
+        assert code in out and f" {status} " in out
+    assert f" {cli.EXIT_INTERNAL} an internal error" in out
+
+
+def test_plan_dash_reads_stdin(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import io
+
+    data = Path(scenario("paper-static")).read_bytes()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data)))
+    code, out, _ = run(["plan", "-"], capsys)
+    assert code == 0 and json.loads(out)["status"] == "ok"
+
+
+def test_direction_with_the_exact_envelope_is_refused_when_parsing(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(["plan", scenario("paper-static"), "--algorithm", "direction", "--envelope", "exact"])
+    assert stopped.value.code == 2
+    assert "--algorithm direction works on the paper's box envelopes only" in capsys.readouterr().err
