@@ -31,23 +31,20 @@ import pydantic_core
 from pydantic import ValidationError
 
 from . import core
-from .errors import InvalidRequest, MalformedBody, error_outcome
+from .errors import CODES, InvalidRequest, MalformedBody, error_outcome
 from .render_cli import CannotRender, add_cli, add_svg_option, write_plan_svg
 from .settings import Settings, get_settings
 
 __all__ = ["main", "build_parser", "plan_file", "exit_code", "EXIT_CODES"]
 
-EXIT_CODES = {
-    "no_path": 1,
-    "invalid": 2,
-    "start_blocked": 2,
-    "goal_blocked": 2,
-    "too_large": 2,
-    "timeout": 3,
-}
-"""Exit status by ``error.code``; 0 for a plan, 4 for anything else (an internal error)."""
-
 EXIT_INTERNAL = 4
+
+EXIT_CODES = {
+    code: info.exit_status for code, info in CODES.items() if info.exit_status not in (None, EXIT_INTERNAL)
+}
+"""Exit status by ``error.code`` (from :data:`service.errors.CODES`); 0 for a plan, 4 for
+anything else (an internal error)."""
+
 
 COMPARED = (("visibility", "exact"), ("direction", "box"))
 

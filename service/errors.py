@@ -22,6 +22,10 @@ import planner
 from schemas.convert import error_document, json_path
 
 __all__ = [
+    "CODES",
+    "CodeInfo",
+    "codes_of_status",
+    "error_responses",
     "ErrorKind",
     "ERROR_TABLE",
     "HTTP_STATUS_CODES",
@@ -124,6 +128,38 @@ ERROR_TABLE: Mapping[type[BaseException], ErrorKind] = MappingProxyType(
     }
 )
 
+
+@dataclass(frozen=True, slots=True)
+class CodeInfo:
+    """What a wire ``error.code`` means, for OpenAPI and ``--help``, and the CLI's exit status."""
+
+    meaning: str
+    exit_status: int | None  # None: a transport's own, which the CLI never meets
+
+
+CODES: Mapping[str, CodeInfo] = MappingProxyType(
+    {
+        "invalid": CodeInfo(
+            "malformed or invalid request; `field` names the JSON path, `errors` lists all", 2
+        ),
+        "start_blocked": CodeInfo("the start is too close to an obstacle (`obstacle` names it)", 2),
+        "goal_blocked": CodeInfo("the goal is too close to a static obstacle (`obstacle` names it)", 2),
+        "no_path": CodeInfo("a valid environment without a plan (`status: no_path`)", 1),
+        "timeout": CodeInfo("the planning time budget ran out", 3),
+        "too_large": CodeInfo("body, head, environment or batch beyond this server's limits", 2),
+        "unsupported_media_type": CodeInfo("the body is not declared as `application/json`", None),
+        "request_timeout": CodeInfo("the request's head or body arrived too slowly", None),
+        "unauthorized": CodeInfo("no or wrong bearer token (only when the server has one)", None),
+        "overloaded": CodeInfo("the server is busy; retry shortly (`Retry-After`)", None),
+        "not_found": CodeInfo("no such route or example", None),
+        "method_not_allowed": CodeInfo("the route does not take that method", None),
+        "internal": CodeInfo("a bug; never expected, logged by the server", 4),
+    }
+)
+"""Every wire ``error.code``: the one list that ``schemas.plan.ErrorCode`` is pinned to (by a test;
+schemas cannot import the service), and from which the OpenAPI error descriptions
+(:func:`error_responses`) and the CLI's exit statuses (``service.cli.EXIT_CODES``) are derived."""
+
 HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
     {
         400: "invalid",
@@ -137,6 +173,27 @@ HTTP_STATUS_CODES: Mapping[int, str] = MappingProxyType(
     }
 )
 """``error.code`` of a status the web framework raises by itself (an unknown path, a wrong method)."""
+
+
+def codes_of_status(status: int) -> list[str]:
+    """The codes answered with HTTP ``status`` (from the error table and the framework's own)."""
+    found = {kind.code for kind in ERROR_TABLE.values() if kind.status == status}
+    if status in HTTP_STATUS_CODES:
+        found.add(HTTP_STATUS_CODES[status])
+    return sorted(found, key=list(CODES).index)
+
+
+def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for error ``statuses``: the one error schema, the codes described."""
+    from schemas.plan import ErrorDocument
+
+    responses: dict[int | str, dict[str, Any]] = {}
+    for status in statuses:
+        codes = codes_of_status(status)
+        description = "; ".join(f"`{code}`: {CODES[code].meaning}" for code in codes)
+        responses[status] = {"model": ErrorDocument, "description": description}
+    return responses
+
 
 # pydantic error types that mean "too many items": a size limit, so 413 rather than 422, where they
 # concern the parts that make an environment expensive.

@@ -22,10 +22,10 @@ from fastapi.openapi.models import Example
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from schemas.environment import BatchRequest, PlanRequest
-from schemas.plan import BatchDocument, ErrorDocument, HealthDocument, PlanResponse, ReadyDocument
+from schemas.plan import BatchDocument, HealthDocument, PlanResponse, ReadyDocument
 
 from . import core
-from .errors import Unauthorized
+from .errors import Unauthorized, error_responses
 from .metrics import CONTENT_TYPE, Metrics
 from .settings import Settings
 
@@ -83,17 +83,6 @@ async def require_token(
         raise Unauthorized("this server needs 'Authorization: Bearer <token>'")
 
 
-def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
-    descriptions = {
-        401: "no or wrong bearer token (only when the server has one)",
-        413: "body, environment or batch beyond this server's limits (`too_large`)",
-        422: "malformed request (`invalid`, with `field`), or `start_blocked` / `goal_blocked`",
-        500: "a bug (`internal`); never expected, logged by the server",
-        503: "the planning time budget ran out (`timeout`), or the server is busy (`overloaded`)",
-    }
-    return {s: {"model": ErrorDocument, "description": descriptions[s]} for s in statuses}
-
-
 def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
     """The service's routes; ``examples`` (OpenAPI example objects) document ``POST /v1/plan``."""
     router = APIRouter()
@@ -102,8 +91,9 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
 
     @v1.post(
         "/plan",
+        operation_id="plan",
         response_model=PlanResponse,
-        responses=_errors(401, 413, 422, 500, 503),
+        responses=error_responses(401, 408, 413, 415, 422, 431, 500, 503),
         summary="Plan a path for one environment",
         description="200 answers a plan (`status: ok`) or `status: no_path` when the environment is "
         "valid but no plan exists.",
@@ -118,8 +108,9 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
 
     @v1.post(
         "/plan/batch",
+        operation_id="planBatch",
         response_model=BatchDocument,
-        responses=_errors(401, 413, 422, 500),
+        responses=error_responses(401, 408, 413, 415, 422, 431, 500, 503),
         summary="Plan many environments, each independently",
         description="Results come in request order, each what `POST /v1/plan` would have answered "
         "(a failing item fails alone). 413 for more items than the server's batch limit.",
@@ -132,12 +123,19 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)
         return document_response(*outcome)
 
-    @router.get("/healthz", response_model=HealthDocument, tags=["operations"], summary="Alive")
+    @router.get(
+        "/healthz",
+        operation_id="health",
+        response_model=HealthDocument,
+        tags=["operations"],
+        summary="Alive",
+    )
     async def healthz() -> Response:
         return document_response(200, {"status": "ok"})
 
     @router.get(
         "/readyz",
+        operation_id="ready",
         response_model=ReadyDocument,
         responses={503: {"model": ReadyDocument, "description": "not ready (yet)"}},
         tags=["operations"],
@@ -156,6 +154,7 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
 
     @router.get(
         "/metrics",
+        operation_id="metrics",
         response_class=Response,
         responses={
             200: {

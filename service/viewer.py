@@ -27,10 +27,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.convert import error_document, plan_from_document, to_environment
 from schemas.environment import PlanRequest
-from schemas.plan import ErrorDocument, PlanDocument
+from schemas.plan import PlanDocument
 
 from . import core
-from .errors import error_outcome
+from .errors import error_outcome, error_responses
 from .examples import BUNDLED_EXAMPLES, read_examples
 from .http import document_response, require_token, service_state
 from .render import render_svg
@@ -99,18 +99,6 @@ def _summary(name: str, document: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
-    descriptions = {
-        401: "no or wrong bearer token (only when the server has one)",
-        404: "no example of that name (`not_found`)",
-        413: "body or environment beyond this server's limits (`too_large`)",
-        422: "malformed request (`invalid`, with `field`), or `start_blocked` / `goal_blocked`",
-        500: "a bug (`internal`); never expected, logged by the server",
-        503: "the planning time budget ran out (`timeout`), or the server is busy (`overloaded`)",
-    }
-    return {s: {"model": ErrorDocument, "description": descriptions[s]} for s in statuses}
-
-
 def _static(name: str) -> Response:
     data = resources.files("service").joinpath("static", name).read_bytes()
     return Response(data, media_type=STATIC_FILES[name], headers=PAGE_HEADERS)
@@ -122,6 +110,7 @@ _v1 = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
 
 @_v1.post(
     "/plan.svg",
+    operation_id="planSvg",
     # plain Response: the error models are then documented as JSON, the 200 as SVG (below)
     response_class=Response,
     responses={
@@ -130,7 +119,7 @@ _v1 = APIRouter(prefix="/v1", dependencies=[Depends(require_token)])
             "description": "an animated SVG of the plan; for `no_path`, of the scene with the reason "
             "(header `X-Detour-Status: no_path`)",
         },
-        **_error_responses(401, 413, 422, 500, 503),
+        **error_responses(401, 408, 413, 415, 422, 431, 500, 503),
     },
     tags=["pictures"],
     summary="Plan, and answer a picture of the plan",
@@ -163,8 +152,9 @@ def plan_svg(body: PlanRequest, request: Request) -> Response:
 
 @_v1.get(
     "/examples",
+    operation_id="listExamples",
     response_model=ExampleList,
-    responses=_error_responses(401),
+    responses=error_responses(401),
     tags=["examples"],
     summary="The bundled scenario files",
 )
@@ -175,8 +165,9 @@ def examples(request: Request) -> Response:
 
 @_v1.get(
     "/examples/{name}",
+    operation_id="getExample",
     response_model=dict[str, Any],
-    responses=_error_responses(401, 404),
+    responses=error_responses(401, 404, 422),
     tags=["examples"],
     summary="One bundled scenario file, as it is (it posts to /v1/plan unchanged)",
 )

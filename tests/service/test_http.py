@@ -81,7 +81,7 @@ def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: Te
     assert set(body["examples"]) == set(SCENARIO_NAMES)
     assert body["examples"]["paper-static"]["value"] == load_document("paper-static")
     responses = spec["paths"]["/v1/plan"]["post"]["responses"]
-    assert set(responses) == {"200", "401", "413", "422", "500", "503"}
+    assert set(responses) == {"200", "401", "408", "413", "415", "422", "431", "500", "503"}
     assert responses["422"]["content"]["application/json"]["schema"] == {
         "$ref": "#/components/schemas/ErrorDocument"
     }
@@ -660,3 +660,39 @@ def test_a_picture_of_a_scene_without_extent_is_drawn(client: TestClient) -> Non
     response = client.post("/v1/plan.svg", json=body)
     assert response.status_code == 200
     assert response.text.startswith("<svg")
+
+
+# --- one source of truth for error codes; OpenAPI for generated clients ---------------------------
+
+
+def test_every_error_code_is_in_the_one_list() -> None:
+    import typing
+
+    from schemas.plan import ErrorCode
+    from service.cli import EXIT_CODES
+    from service.errors import CODES, ERROR_TABLE, HTTP_STATUS_CODES
+
+    assert set(typing.get_args(ErrorCode)) == set(CODES)
+    assert {kind.code for kind in ERROR_TABLE.values()} | set(HTTP_STATUS_CODES.values()) <= set(CODES)
+    assert set(EXIT_CODES) <= set(CODES)
+
+
+def test_openapi_operation_ids_and_error_statuses(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    ids = {
+        (path, method): operation["operationId"]
+        for path, item in spec["paths"].items()
+        for method, operation in item.items()
+    }
+    assert ids[("/v1/plan", "post")] == "plan"
+    assert ids[("/v1/plan/batch", "post")] == "planBatch"
+    assert ids[("/v1/plan.svg", "post")] == "planSvg"
+    assert ids[("/v1/examples/{name}", "get")] == "getExample"
+    for path in ("/v1/plan", "/v1/plan/batch", "/v1/plan.svg"):
+        responses = spec["paths"][path]["post"]["responses"]
+        for status in ("401", "408", "413", "415", "422", "431", "500", "503"):
+            assert status in responses, (path, status)
+            schema = responses[status]["content"]["application/json"]["schema"]
+            assert schema == {"$ref": "#/components/schemas/ErrorDocument"}
+    assert "`timeout`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
+    assert "`overloaded`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
