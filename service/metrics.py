@@ -1,4 +1,5 @@
-"""Prometheus metrics of one app: requests (HTTP and Zenoh), planning time, in-flight requests.
+"""Prometheus metrics of one app: requests and their durations (HTTP and Zenoh), planning time,
+in-flight requests, and the ``process_*`` metrics of the process; no ``_created`` series.
 
 Each app gets its own registry, so tests can build many apps in one process. Under
 ``detour serve --workers N`` (N > 1) the CLI sets ``PROMETHEUS_MULTIPROC_DIR`` before the workers
@@ -16,6 +17,8 @@ from prometheus_client import (
     Counter,
     Gauge,
     Histogram,
+    ProcessCollector,
+    disable_created_metrics,
     generate_latest,
 )
 from prometheus_client.multiprocess import MultiProcessCollector, mark_process_dead
@@ -25,6 +28,13 @@ __all__ = ["Metrics", "CONTENT_TYPE"]
 CONTENT_TYPE = CONTENT_TYPE_LATEST
 
 # Planning takes ~1 ms for a small scene and up to the budget (default 1 s, at most 10 s).
+# HTTP requests: from a health check (~0.1 ms) to a plan at its budget.
+_REQUEST_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0)
+
+# The `_created` series of counters and histograms (a timestamp per label set) only double what a
+# scrape holds; Prometheus does not need them. Process-wide in prometheus-client.
+disable_created_metrics()  # type: ignore[no-untyped-call]
+
 _PLAN_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
@@ -38,6 +48,13 @@ class Metrics:
             "detour_http_requests",
             "HTTP requests by route template and status",
             ["endpoint", "status"],
+            registry=self.registry,
+        )
+        self.request_seconds = Histogram(
+            "detour_http_request_duration_seconds",
+            "HTTP request duration by route template and status, from the first byte of the body",
+            ["endpoint", "status"],
+            buckets=_REQUEST_BUCKETS,
             registry=self.registry,
         )
         self.in_flight = Gauge(
@@ -71,6 +88,9 @@ class Metrics:
             self._exposition = CollectorRegistry()
             # prometheus-client's multiprocess module has no annotations
             MultiProcessCollector(self._exposition, path=self.multiprocess_dir)  # type: ignore[no-untyped-call]
+        # process_* (CPU, resident memory, open files, start time) of the process that answers the
+        # scrape: under several workers, of the worker that answered
+        ProcessCollector(registry=self._exposition)
 
     def planned(self, algorithm: str, seconds: float, code: str) -> None:
         """Record one planner call."""

@@ -135,6 +135,7 @@ class ServiceMiddleware:
         route = scope.get("route")
         endpoint = getattr(route, "path", None) or "unmatched"
         self.metrics.requests.labels(endpoint, str(status)).inc()
+        self.metrics.request_seconds.labels(endpoint, str(status)).observe(seconds)
         if not logger.isEnabledFor(logging.INFO):  # the record's fields cost more than the check
             return
         state: dict[str, Any] = scope.get("state") or {}

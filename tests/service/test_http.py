@@ -696,3 +696,11 @@ def test_openapi_operation_ids_and_error_statuses(client: TestClient) -> None:
             assert schema == {"$ref": "#/components/schemas/ErrorDocument"}
     assert "`timeout`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
     assert "`overloaded`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
+
+
+def test_metrics_have_process_metrics_request_durations_and_no_created_series(client: TestClient) -> None:
+    assert client.post("/v1/plan", json=SMALL).status_code == 200
+    text = client.get("/metrics").text
+    assert "process_resident_memory_bytes " in text and "process_cpu_seconds_total " in text
+    assert 'detour_http_request_duration_seconds_count{endpoint="/v1/plan",status="200"} 1.0' in text
+    assert "_created" not in text
