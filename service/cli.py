@@ -175,13 +175,25 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return max(exit_code(doc) for _, _, doc in rows)
 
 
-def _log_config(level: str) -> dict[str, Any]:
-    """uvicorn's logging config, plus the service's and planner's loggers on the same handler."""
+def _log_config(level: str, log_format: str = "text") -> dict[str, Any]:
+    """uvicorn's logging config, plus the service's and planner's loggers on the same handler.
+
+    ``log_format="json"`` writes every record (uvicorn's too) as one JSON object with
+    python-json-logger; the request log's ``extra`` fields (method, path, status, duration_ms,
+    compute_ms) become keys of their own.
+    """
     import uvicorn.config
 
     config: dict[str, Any] = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
     for name in ("service", "planner"):
         config["loggers"][name] = {"handlers": ["default"], "level": level.upper(), "propagate": False}
+    if log_format == "json":
+        config["formatters"]["json"] = {
+            "()": "pythonjsonlogger.json.JsonFormatter",
+            "fmt": "%(asctime)s %(levelname)s %(name)s %(message)s",
+        }
+        for handler in config["handlers"].values():
+            handler["formatter"] = "json"
     return config
 
 
@@ -239,7 +251,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             port=settings.port,
             workers=settings.workers,
             log_level=settings.log_level,
-            log_config=_log_config(settings.log_level),
+            log_config=_log_config(settings.log_level, settings.log_format),
             access_log=False,  # the service logs each request itself, with the plan's compute time
             server_header=False,
             # head size and read time limits (service.protocol); the body's are the middleware's

@@ -117,6 +117,9 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)
     workers: int = Field(1, ge=1, le=64)
     log_level: LogLevel = "info"
+    log_format: Literal["text", "json"] = Field(
+        "text", description="'json': one JSON object per record, the request log's fields as keys"
+    )
     api_token: SecretStr | None = Field(
         None, description="when set, every /v1 route needs 'Authorization: Bearer <token>'"
     )

@@ -224,3 +224,27 @@ def test_direction_with_the_exact_envelope_is_refused_when_parsing(
         cli.main(["plan", scenario("paper-static"), "--algorithm", "direction", "--envelope", "exact"])
     assert stopped.value.code == 2
     assert "--algorithm direction works on the paper's box envelopes only" in capsys.readouterr().err
+
+
+def test_json_logs_put_the_request_fields_in_one_object() -> None:
+    import logging.config
+
+    config = cli._log_config("info", "json")
+    logging.config.dictConfig(config)
+    try:
+        handler = logging.getLogger("service").handlers[0]
+        record = logging.LogRecord(
+            "service.middleware", logging.INFO, __file__, 1, "POST /v1/plan 200", (), None
+        )
+        record.status = 200
+        record.duration_ms = 1.5
+        line = json.loads(handler.format(record))
+        assert line["message"] == "POST /v1/plan 200" and line["status"] == 200 and line["duration_ms"] == 1.5
+        assert line["levelname"] == "INFO" and line["name"] == "service.middleware"
+    finally:
+        logging.config.dictConfig({"version": 1, "disable_existing_loggers": False})
+        for name in ("service", "planner", "uvicorn", "uvicorn.error", "uvicorn.access"):
+            logger = logging.getLogger(name)
+            logger.handlers.clear()
+            logger.propagate = True
+            logger.setLevel(logging.NOTSET)
