@@ -98,26 +98,33 @@ def _set(document: Any, path: tuple[Any, ...], value: Any) -> None:
 def mutated(draw: st.DrawFn) -> bytes:
     document = json.loads(json.dumps(BASE))
     for _ in range(draw(st.integers(1, 3))):
-        kind = draw(st.sampled_from(["set", "drop", "extra", "ring", "points"]))
-        if kind == "set":
-            _set(document, draw(st.sampled_from(PATHS)), draw(json_values))
-        elif kind == "drop":
-            path = draw(st.sampled_from([p for p in PATHS if len(p) == 1 or p[0] == "robot"]))
-            parent = document if len(path) == 1 else document.get(path[0], {})
-            if isinstance(parent, dict):
-                parent.pop(path[-1], None)
-        elif kind == "extra":
-            document[draw(st.sampled_from(["colour", "\udfff", "", "robot "]))] = draw(json_values)
-        elif kind == "ring":
-            points = document["obstacles"][1]["shape"]["points"]
-            if isinstance(points, list) and points:
-                i = draw(st.integers(0, len(points) - 1))
-                points.insert(i, points[i])  # a repeated vertex (or, at the end, a closed ring)
-        else:
-            n = draw(st.integers(3, 40))
-            coords = st.floats(-1e3, 1e3, allow_nan=False)
-            document["obstacles"][1]["shape"]["points"] = [[draw(coords), draw(coords)] for _ in range(n)]
+        try:
+            _mutate(draw, document)
+        except (KeyError, IndexError, TypeError, AttributeError):
+            pass  # an earlier mutation took away what this one would change
     return json.dumps(document).encode()
+
+
+def _mutate(draw: st.DrawFn, document: dict[str, Any]) -> None:
+    kind = draw(st.sampled_from(["set", "drop", "extra", "ring", "points"]))
+    if kind == "set":
+        _set(document, draw(st.sampled_from(PATHS)), draw(json_values))
+    elif kind == "drop":
+        path = draw(st.sampled_from([p for p in PATHS if len(p) == 1 or p[0] == "robot"]))
+        parent = document if len(path) == 1 else document.get(path[0], {})
+        if isinstance(parent, dict):
+            parent.pop(path[-1], None)
+    elif kind == "extra":
+        document[draw(st.sampled_from(["colour", "\udfff", "", "robot "]))] = draw(json_values)
+    elif kind == "ring":
+        points = document["obstacles"][1]["shape"]["points"]
+        if isinstance(points, list) and points:
+            i = draw(st.integers(0, len(points) - 1))
+            points.insert(i, points[i])  # a repeated vertex (or, at the end, a closed ring)
+    else:
+        n = draw(st.integers(3, 40))
+        coords = st.floats(-1e3, 1e3, allow_nan=False)
+        document["obstacles"][1]["shape"]["points"] = [[draw(coords), draw(coords)] for _ in range(n)]
 
 
 def _json_bytes(value: Any) -> bytes:
@@ -150,6 +157,12 @@ def check(client: TestClient, body: bytes) -> None:
     message = json.loads(raw)
     if code == "timeout" or message.get("error", {}).get("code") == "timeout":
         return  # a budget can run out on one path and not the other
+    if body.startswith(b"[" * 500) and status == response.status_code == 422:
+        # nesting near the recursion limit: whether the standard library's parser gives up depends
+        # on how deep the caller's stack already is (here a Hypothesis frame stack against a fresh
+        # event-loop thread), so only the status and code must agree
+        assert message["error"]["code"] == document["error"]["code"] == "invalid"
+        return
     assert (status, _comparable(message)) == (response.status_code, _comparable(document)), body
 
 
