@@ -138,7 +138,9 @@ class StaticMap:
         """Does the robot plan as a point (``safety`` below the touching tolerance)?"""
         return bool(self._kernel.point_mode)
 
-    def shortest_path(self, start: Array, goal: Array, budget: Budget | None = None) -> tuple[Array, dict[str, int]]:
+    def shortest_path(
+        self, start: Array, goal: Array, budget: Budget | None = None
+    ) -> tuple[Array, dict[str, int]]:
         """See :func:`shortest_path`."""
         s = np.asarray(start, dtype=np.float64).reshape(2)
         g = np.asarray(goal, dtype=np.float64).reshape(2)
@@ -218,9 +220,9 @@ class StaticMap:
         if len(targets) == 0:
             return np.zeros(0, dtype=bool)
         a = np.broadcast_to(p - self._origin, targets.shape)
-        return self._kernel.segments_free(np.ascontiguousarray(a), targets - self._origin, self._threshold(p)).astype(
-            bool
-        )
+        return self._kernel.segments_free(
+            np.ascontiguousarray(a), targets - self._origin, self._threshold(p)
+        ).astype(bool)
 
     def _tangent(self, idx: Array, d: Array) -> Array:
         """Is the line along ``d`` through vertex ``idx`` tangent there (both sides of the vertex's
@@ -425,7 +427,9 @@ def plan_visibility(
     NoPath, BudgetExceeded, InvalidEnvironment
     """
     if static_map is None:
-        static_map = prepare(env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget)
+        static_map = prepare(
+            env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
+        )
     path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
     if env.moving_obstacles:
         from .sipp import plan_timed

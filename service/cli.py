@@ -31,23 +31,20 @@ import pydantic_core
 from pydantic import ValidationError
 
 from . import core
-from .errors import InvalidRequest, MalformedBody, error_outcome
+from .errors import CODES, InvalidRequest, MalformedBody, error_outcome
 from .render_cli import CannotRender, add_cli, add_svg_option, write_plan_svg
 from .settings import Settings, get_settings
 
 __all__ = ["main", "build_parser", "plan_file", "exit_code", "EXIT_CODES"]
 
-EXIT_CODES = {
-    "no_path": 1,
-    "invalid": 2,
-    "start_blocked": 2,
-    "goal_blocked": 2,
-    "too_large": 2,
-    "timeout": 3,
-}
-"""Exit status by ``error.code``; 0 for a plan, 4 for anything else (an internal error)."""
-
 EXIT_INTERNAL = 4
+
+EXIT_CODES = {
+    code: info.exit_status for code, info in CODES.items() if info.exit_status not in (None, EXIT_INTERNAL)
+}
+"""Exit status by ``error.code`` (from :data:`service.errors.CODES`); 0 for a plan, 4 for
+anything else (an internal error)."""
+
 
 COMPARED = (("visibility", "exact"), ("direction", "box"))
 
@@ -70,7 +67,7 @@ def plan_file(
 ) -> core.Outcome:
     """Plan the scenario file at ``path``; options given here replace the file's ``planner`` ones."""
     try:
-        obj = pydantic_core.from_json(path.read_bytes())
+        obj = pydantic_core.from_json(sys.stdin.buffer.read() if str(path) == "-" else path.read_bytes())
     except OSError as exc:
         return core.Outcome(*error_outcome(InvalidRequest(f"cannot read {path}: {exc.strerror or exc}")))
     except ValueError as exc:
@@ -178,13 +175,25 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return max(exit_code(doc) for _, _, doc in rows)
 
 
-def _log_config(level: str) -> dict[str, Any]:
-    """uvicorn's logging config, plus the service's and planner's loggers on the same handler."""
+def _log_config(level: str, log_format: str = "text") -> dict[str, Any]:
+    """uvicorn's logging config, plus the service's and planner's loggers on the same handler.
+
+    ``log_format="json"`` writes every record (uvicorn's too) as one JSON object with
+    python-json-logger; the request log's ``extra`` fields (method, path, status, duration_ms,
+    compute_ms) become keys of their own.
+    """
     import uvicorn.config
 
     config: dict[str, Any] = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
     for name in ("service", "planner"):
         config["loggers"][name] = {"handlers": ["default"], "level": level.upper(), "propagate": False}
+    if log_format == "json":
+        config["formatters"]["json"] = {
+            "()": "pythonjsonlogger.json.JsonFormatter",
+            "fmt": "%(asctime)s %(levelname)s %(name)s %(message)s",
+        }
+        for handler in config["handlers"].values():
+            handler["formatter"] = "json"
     return config
 
 
@@ -242,23 +251,72 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             port=settings.port,
             workers=settings.workers,
             log_level=settings.log_level,
-            log_config=_log_config(settings.log_level),
+            log_config=_log_config(settings.log_level, settings.log_format),
             access_log=False,  # the service logs each request itself, with the plan's compute time
             server_header=False,
+            # head size and read time limits (service.protocol); the body's are the middleware's
+            http="service.protocol:GuardedHttpToolsProtocol",
+            timeout_keep_alive=settings.keep_alive_timeout_s,
+            h11_max_incomplete_event_size=settings.max_header_bytes,  # should h11 ever be chosen
         )
     return 0
 
 
+def _exit_codes_text() -> str:
+    """The exit statuses, for ``--help`` (from :data:`EXIT_CODES`, so the two never disagree)."""
+    by_status: dict[int, list[str]] = {0: ["a plan"]}
+    for code, status in EXIT_CODES.items():
+        by_status.setdefault(status, []).append(code)
+    by_status.setdefault(2, []).append("an unreadable file or bad arguments")
+    by_status[EXIT_INTERNAL] = ["an internal error"]
+    lines = [f"  {status}  {', '.join(what)}" for status, what in sorted(by_status.items())]
+    return "exit status (detour plan):\n" + "\n".join(lines)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("detour")
+    except PackageNotFoundError:
+        return "0"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``detour``."""
-    parser = argparse.ArgumentParser(prog="detour", description="Path planning for disc robots.")
+    parser = argparse.ArgumentParser(
+        prog="detour",
+        description="Path planning for disc robots.",
+        epilog=_exit_codes_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"detour {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    plan = commands.add_parser("plan", help="plan one scenario file and print the plan document")
-    plan.add_argument("scenario", type=Path, metavar="SCENARIO.json")
-    plan.add_argument("--algorithm", choices=("visibility", "direction"))
-    plan.add_argument("--envelope", choices=("exact", "box"))
-    plan.add_argument("--time-budget-ms", type=int, metavar="N")
+    plan = commands.add_parser(
+        "plan",
+        help="plan one scenario file and print the plan document",
+        epilog=_exit_codes_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    plan.add_argument("scenario", type=Path, metavar="SCENARIO.json", help="the scenario file; - reads stdin")
+    plan.add_argument(
+        "--algorithm",
+        choices=("visibility", "direction"),
+        help="default: the file's planner.algorithm, else visibility",
+    )
+    plan.add_argument(
+        "--envelope",
+        choices=("exact", "box"),
+        help="default: the file's planner.envelope, else the algorithm's (exact for visibility, box "
+        "for direction, which takes box only)",
+    )
+    plan.add_argument(
+        "--time-budget-ms",
+        type=int,
+        metavar="N",
+        help="default: the file's planner.time_budget_ms, else DETOUR_DEFAULT_TIME_BUDGET_MS (1000)",
+    )
     plan.add_argument(
         "-o", "--output", type=Path, metavar="FILE", help="write the document here, not to stdout"
     )
@@ -305,7 +363,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``detour`` console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "algorithm", None) == "direction" and getattr(args, "envelope", None) == "exact":
+        parser.error("--algorithm direction works on the paper's box envelopes only: drop --envelope exact")
     if args.command != "serve":
         logging.basicConfig(level=logging.WARNING, format="detour: %(levelname)s: %(name)s: %(message)s")
     status: int = args.run(args)

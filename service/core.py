@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
@@ -69,12 +70,30 @@ class PlanObserver(Protocol):
 
 
 def dump_document(document: dict[str, Any], *, indent: int | None = None) -> bytes:
-    """The document as JSON bytes.
+    """The document as JSON bytes; never raises for a document of JSON values.
 
     pydantic-core's serialiser, in Rust; non-finite floats (which the documents do not contain)
-    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``.
+    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``. A string with a
+    lone surrogate (which a client can send as an escape in an unknown key, say, that an error then
+    names) cannot be UTF-8: such a document is written again with each surrogate as U+FFFD.
     """
-    return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
+    try:
+        return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
+    except pydantic_core.PydanticSerializationError:
+        return pydantic_core.to_json(_replace_surrogates(document), indent=indent, inf_nan_mode="null")
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _replace_surrogates(value: Any) -> Any:
+    if isinstance(value, str):
+        return _SURROGATE.sub("\ufffd", value)
+    if isinstance(value, dict):
+        return {_replace_surrogates(k): _replace_surrogates(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_replace_surrogates(v) for v in value]
+    return value
 
 
 def check_limits(request: PlanRequest, settings: Settings) -> None:
@@ -116,15 +135,25 @@ def budget_seconds(request: PlanRequest, settings: Settings) -> float:
 
 
 @functools.lru_cache(maxsize=4)
-def prepared_maps(capacity: int) -> PreparedMaps:
-    """The process's cache of prepared static maps (one per configured capacity)."""
-    return PreparedMaps(capacity)
+def prepared_maps(capacity: int, max_bytes: int) -> PreparedMaps:
+    """The process's cache of prepared static maps (one per configured capacity and size)."""
+    return PreparedMaps(capacity, max_bytes)
 
 
 def handle_plan(
-    request: PlanRequest, *, settings: Settings | None = None, observer: PlanObserver | None = None
+    request: PlanRequest,
+    *,
+    settings: Settings | None = None,
+    observer: PlanObserver | None = None,
+    deadline: float | None = None,
 ) -> Outcome:
     """Plan one validated request.
+
+    ``deadline`` (a :func:`time.perf_counter` instant) cuts the request's own budget short: a
+    batch's overall budget.
+
+    The request's budget runs from here: preparing (or waiting for) its static map and the query
+    share it, and nothing waits for another request's query.
 
     Returns
     -------
@@ -142,21 +171,27 @@ def handle_plan(
     except Exception as exc:  # every failure is a document; the table decides which
         return Outcome(*error_outcome(exc, request_id=rid))
     started = time.perf_counter()
+    own_deadline = started + budget
+    batch_cut = deadline is not None and deadline < own_deadline
+    deadline = deadline if deadline is not None and batch_cut else own_deadline
     seconds = 0.0
     try:
         try:
-            maps = prepared_maps(settings.prepared_maps)
-            with maps.use(
-                request, env, algorithm=options.algorithm, envelope=options.envelope, time_budget=budget
-            ) as prepared:
-                left = max(budget - (time.perf_counter() - started), 1e-3)
-                result = planner.plan(
-                    env,
-                    algorithm=options.algorithm,
-                    envelope=options.envelope,
-                    time_budget=left,
-                    prepared=prepared,
-                )
+            if time.perf_counter() >= deadline:  # a batch item the batch's budget did not reach
+                raise planner.BudgetExceeded("no time left to plan")
+            maps = prepared_maps(settings.prepared_maps, settings.prepared_maps_bytes)
+            prepared = maps.get(
+                request, env, algorithm=options.algorithm, envelope=options.envelope, deadline=deadline
+            )
+            result = planner.plan(
+                env,
+                algorithm=options.algorithm,
+                envelope=options.envelope,
+                time_budget=max(deadline - time.perf_counter(), 1e-3),
+                prepared=prepared,
+            )
+        except planner.BudgetExceeded as exc:
+            raise (_batch_timeout(settings) if batch_cut else _timeout(budget, settings)) from exc
         finally:
             seconds = time.perf_counter() - started
         document = plan_document(result, request_id=rid)
@@ -172,8 +207,29 @@ def handle_plan(
     return outcome
 
 
+def _batch_timeout(settings: Settings) -> planner.BudgetExceeded:
+    """The ``timeout`` of a batch item whose batch's overall budget ran out."""
+    return planner.BudgetExceeded(
+        f"the batch's overall time budget of {settings.max_batch_budget_ms} ms ran out before this "
+        "item was planned; send fewer or cheaper items per batch"
+    )
+
+
+def _timeout(budget: float, settings: Settings) -> planner.BudgetExceeded:
+    """The ``timeout`` error naming the budget the request had and how to get more."""
+    ms = round(budget * 1000)
+    return planner.BudgetExceeded(
+        f"planning did not finish within its time budget of {ms} ms; raise planner.time_budget_ms "
+        f"(this server allows up to {settings.max_time_budget_ms} ms) or simplify the environment"
+    )
+
+
 def handle_plan_object(
-    obj: Any, *, settings: Settings | None = None, observer: PlanObserver | None = None
+    obj: Any,
+    *,
+    settings: Settings | None = None,
+    observer: PlanObserver | None = None,
+    deadline: float | None = None,
 ) -> Outcome:
     """Validate a parsed JSON value as a :class:`PlanRequest`, then :func:`handle_plan` it."""
     try:
@@ -181,7 +237,7 @@ def handle_plan_object(
     except ValidationError as exc:
         errors = _errors_as_http(obj) or list(exc.errors())
         return Outcome(*error_outcome(from_validation_errors(errors), request_id=request_id_of(obj)))
-    return handle_plan(request, settings=settings, observer=observer)
+    return handle_plan(request, settings=settings, observer=observer, deadline=deadline)
 
 
 def _errors_as_http(obj: Any) -> list[Any]:
@@ -247,6 +303,10 @@ def handle_batch(
 ) -> Outcome:
     """Plan each raw item independently, in order; one bad item fails alone.
 
+    The whole batch has one budget, ``settings.max_batch_budget_ms``, from its start: each item
+    plans within its own budget and what is left of the batch's; items reached after the batch's
+    budget ran out are answered ``timeout`` without planning (invalid ones still ``invalid``).
+
     Returns ``200`` with ``{"status": "ok", "results": [...]}``, each result what
     :func:`handle_plan_object` gives for that item, or ``413`` for more items than ``max_batch``.
     """
@@ -257,7 +317,11 @@ def handle_batch(
             field="requests",
         )
         return Outcome(*error_outcome(exc))
-    results = [handle_plan_object(item, settings=settings, observer=observer).document for item in items]
+    deadline = time.perf_counter() + settings.max_batch_budget_ms / 1000.0
+    results = [
+        handle_plan_object(item, settings=settings, observer=observer, deadline=deadline).document
+        for item in items
+    ]
     return Outcome(200, {"status": "ok", "results": results})
 
 

@@ -84,12 +84,16 @@ class ZenohSettings(BaseModel):
 
 
 class _ZenohEndpointAliases(PydanticBaseSettingsSource):
-    """``DETOUR_ZENOH_LISTEN`` / ``DETOUR_ZENOH_CONNECT``: the names the Zenoh issue promises.
+    """``DETOUR_ZENOH_LISTEN`` / ``_CONNECT`` / ``_CONFIG``: the short names of the Zenoh issues.
 
     Ranked below the regular environment source, so ``DETOUR_ZENOH__LISTEN`` wins over its alias.
     """
 
-    ALIASES = {"DETOUR_ZENOH_LISTEN": "listen", "DETOUR_ZENOH_CONNECT": "connect"}
+    ALIASES = {
+        "DETOUR_ZENOH_LISTEN": "listen",
+        "DETOUR_ZENOH_CONNECT": "connect",
+        "DETOUR_ZENOH_CONFIG": "config_file",
+    }
 
     def get_field_value(self, field: FieldInfo, field_name: str) -> tuple[Any, str, bool]:
         return None, field_name, False  # unused: __call__ reads the two variables itself
@@ -113,15 +117,37 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)
     workers: int = Field(1, ge=1, le=64)
     log_level: LogLevel = "info"
+    log_format: Literal["text", "json"] = Field(
+        "text", description="'json': one JSON object per record, the request log's fields as keys"
+    )
     api_token: SecretStr | None = Field(
         None, description="when set, every /v1 route needs 'Authorization: Bearer <token>'"
     )
     cors_origins: CommaList = Field(default_factory=list)
 
     max_body_bytes: int = Field(2_000_000, ge=1)
+    max_header_bytes: int = Field(
+        16_384, ge=1024, description="request line and headers at most; beyond, 431 (detour serve)"
+    )
+    header_timeout_s: float = Field(
+        10.0, gt=0, description="a request's head must arrive within this; else 408 (detour serve)"
+    )
+    body_timeout_s: float = Field(
+        30.0, gt=0, description="a request's body must arrive within this; else 408"
+    )
+    keep_alive_timeout_s: float = Field(
+        5.0, gt=0, description="an idle keep-alive connection is closed after this (detour serve)"
+    )
     max_obstacles: int = Field(10_000, ge=0, le=DEFAULT_LIMITS.max_obstacles)
     max_polygon_points: int = Field(10_000, ge=3, le=DEFAULT_LIMITS.max_polygon_points)
-    max_batch: int = Field(100, ge=1, le=MAX_BATCH)
+    max_batch: int = Field(
+        100, ge=1, le=MAX_BATCH, description="items of one batch at most; more is 413 'too_large'"
+    )
+    max_batch_budget_ms: int = Field(
+        10_000,
+        ge=1,
+        description="one overall time budget per batch; items it does not reach are 'timeout'",
+    )
     default_time_budget_ms: int = Field(1_000, ge=1, description="when a request names none")
     max_time_budget_ms: int = Field(10_000, ge=1, description="the most a request may ask for")
     max_in_flight: int = Field(
@@ -136,6 +162,12 @@ class Settings(BaseSettings):
 
     prepared_maps: int = Field(
         32, ge=0, le=10_000, description="prepared static maps kept for requests that share them (0: off)"
+    )
+    prepared_maps_bytes: int = Field(
+        256 * 2**20,
+        ge=0,
+        description="bytes of prepared maps kept at most (an estimate per map); the least recently "
+        "used go first, and a larger map is not kept",
     )
     examples_dir: Path | None = Field(
         None, description="scenario files shown as request examples in /docs; default: the bundled ones"

@@ -19,7 +19,8 @@ Answers are the documents of HTTP, made by the same pure ``bytes -> bytes`` step
 reply; every error is ``reply_err`` with HTTP's error document (encoding ``application/json``).
 Normal replies carry the replica id as their attachment (how a client, or a test, sees who answered).
 
-Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback copies the
+Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback refuses a
+payload beyond the body limit by its length (``too_large``, before copying it), copies any other
 payload into a bounded queue with a non-blocking put and returns; :attr:`ZenohSettings.threads`
 threads drain it. When the queue is full the callback answers ``overloaded`` at once. Zenoh's own
 ``FifoChannel`` is not used because a full one blocks the Zenoh thread that pushes into it — the
@@ -39,14 +40,23 @@ import pydantic_core
 import zenoh
 
 from . import core
-from .errors import Overloaded, error_outcome, request_id_of
+from .errors import Overloaded, TooLarge, error_outcome, request_id_of
 from .metrics import Metrics
 from .replicas import LiveReplicas, owner_of
 from .settings import Settings
 from .zenoh_config import open_session
 from .zenoh_keys import Keys
 
-__all__ = ["Answer", "ZenohAdapter", "answer", "refusal", "JSON", "BUSY_MESSAGE", "STOPPING_MESSAGE"]
+__all__ = [
+    "Answer",
+    "ZenohAdapter",
+    "answer",
+    "refusal",
+    "too_large",
+    "JSON",
+    "BUSY_MESSAGE",
+    "STOPPING_MESSAGE",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -94,6 +104,14 @@ def refusal(payload: bytes, message: str = BUSY_MESSAGE) -> Answer:
     return Answer(ok=False, body=core.dump_document(document), status=status)
 
 
+def too_large(size: int, limit: int) -> Answer:
+    """The ``too_large`` answer for a payload beyond the body limit (cheap: nothing is parsed)."""
+    status, document = error_outcome(
+        TooLarge(f"the body has {size} bytes; this server accepts at most {limit}")
+    )
+    return Answer(ok=False, body=core.dump_document(document), status=status)
+
+
 @dataclass(slots=True)
 class _Job:
     """One request waiting for a planning thread: a query to reply to, or a robot to publish to."""
@@ -135,6 +153,8 @@ class ZenohAdapter:
         self._queue: queue.Queue[_Job | None] = queue.Queue(maxsize=settings.zenoh.queue_size)
         self._threads: list[threading.Thread] = []
         self._stopping = threading.Event()
+        self._supervisor = threading.Lock()  # one thread at a time withdraws the replica
+        self._withdrawn = False  # set when the last planning thread ended unasked
 
     # --- life cycle ---------------------------------------------------------------------------
 
@@ -251,6 +271,10 @@ class ZenohAdapter:
     def _on_query(self, reply_key: str) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload
+            size = len(payload) if payload is not None else 0
+            if size > self.settings.max_body_bytes:  # refused before it is copied or queued
+                self._send(_Job(b"", query, reply_key), too_large(size, self.settings.max_body_bytes))
+                return
             self._submit(_Job(payload.to_bytes() if payload is not None else b"", query, reply_key))
 
         return on_query
@@ -260,10 +284,14 @@ class ZenohAdapter:
             return
         robot = self.keys.robot_of(str(sample.key_expr))
         if robot is not None and self.owns(robot):
+            size = len(sample.payload)  # ZBytes' length: no copy
+            if size > self.settings.max_body_bytes:
+                self._send(_Job(b"", robot=robot), too_large(size, self.settings.max_body_bytes))
+                return
             self._submit(_Job(sample.payload.to_bytes(), robot=robot))
 
     def _submit(self, job: _Job) -> None:
-        if self._stopping.is_set():
+        if self._stopping.is_set() or self._withdrawn:
             self._send(job, refusal(job.payload, STOPPING_MESSAGE))
             return
         try:
@@ -274,12 +302,59 @@ class ZenohAdapter:
     # --- on the planning threads ----------------------------------------------------------------
 
     def _work(self) -> None:
-        while (job := self._queue.get()) is not None:
+        """A planning thread: answer jobs until told to stop (``None``). Supervised, see below.
+
+        No exception ends it: a job whose handling raises is answered with ``internal`` (the
+        traceback logged). Should the thread end anyway (a ``BaseException`` such as
+        ``SystemExit`` or ``MemoryError`` out of a frame that could not catch it), :meth:`_lost`
+        takes the replica out of service once no planning thread is left.
+        """
+        try:
+            while (job := self._queue.get()) is not None:
+                self._handle(job)
+        finally:
+            if not self._stopping.is_set():
+                self._lost()
+
+    def _handle(self, job: _Job) -> None:
+        try:
             if self._stopping.is_set():
                 result = refusal(job.payload, STOPPING_MESSAGE)
             else:
                 result = answer(job.payload, settings=self.settings, metrics=self.metrics)
-            self._send(job, result)
+        except Exception as exc:  # a bug: logged by error_outcome, answered, and the thread goes on
+            status, document = error_outcome(exc)
+            result = Answer(ok=False, body=core.dump_document(document), status=status)
+        self._send(job, result)
+
+    def _lost(self) -> None:
+        """A planning thread ended unasked: without any left, stop claiming to be a replica.
+
+        The liveliness token is withdrawn (other replicas take over this one's robots) and the
+        queryables undeclared (Zenoh routes queries to the other replicas), so :attr:`state`, and
+        through it ``/readyz``, say the replica cannot answer.
+        """
+        with self._supervisor:
+            alive = [t for t in self._threads if t.is_alive() and t is not threading.current_thread()]
+            logger.error("a Zenoh planning thread ended; %d left", len(alive))
+            if alive or self.state != "ok":
+                return
+            self.state = "unavailable (no planning thread)"
+            self._withdrawn = True
+            for entity in [self._token, *reversed(self._declared)]:
+                if entity is not None:
+                    try:
+                        entity.undeclare()
+                    except zenoh.ZError:
+                        pass
+            self._token, self._declared = None, []
+        while True:  # nobody is left to plan what is queued
+            try:
+                job = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if job is not None:
+                self._send(job, refusal(job.payload, STOPPING_MESSAGE))
 
     def _send(self, job: _Job, result: Answer) -> None:
         """Reply to the query or publish to the robot; a failure to send is logged, never raised."""

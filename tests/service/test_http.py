@@ -15,9 +15,11 @@ from starlette.types import Message, Receive, Scope, Send
 
 import planner
 from schemas.plan import ErrorDocument, ReadyDocument
+from service import core
 from service.errors import INTERNAL_MESSAGE
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
+from service.settings import Settings
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
 from .conftest import MakeClient
@@ -79,7 +81,7 @@ def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: Te
     assert set(body["examples"]) == set(SCENARIO_NAMES)
     assert body["examples"]["paper-static"]["value"] == load_document("paper-static")
     responses = spec["paths"]["/v1/plan"]["post"]["responses"]
-    assert set(responses) == {"200", "401", "413", "422", "500", "503"}
+    assert set(responses) == {"200", "401", "408", "413", "415", "422", "431", "500", "503"}
     assert responses["422"]["content"]["application/json"]["schema"] == {
         "$ref": "#/components/schemas/ErrorDocument"
     }
@@ -185,6 +187,26 @@ def test_topology_errors_come_from_the_planner_as_422(client: TestClient) -> Non
     assert_error(response.json(), "invalid", field="start")
 
 
+CLOSED_RING = [[5, 5], [6, 5], [6, 6], [5, 6], [5, 5]]
+REPEATED_VERTEX = [[5, 5], [6, 5], [6, 5], [6, 6], [5, 6]]
+
+
+@pytest.mark.parametrize("points", [CLOSED_RING, REPEATED_VERTEX], ids=["closed", "repeated"])
+@pytest.mark.parametrize(
+    ("algorithm", "envelope"), [("visibility", "exact"), ("visibility", "box"), ("direction", "box")]
+)
+def test_a_closed_ring_or_repeated_vertex_is_422_naming_the_obstacle(
+    client: TestClient, points: list[list[float]], algorithm: str, envelope: str
+) -> None:
+    """The format calls both invalid; the exact envelope's offset curves used to raise (a 500)."""
+    ring = {"id": "ring", "shape": {"type": "polygon", "points": points}}
+    body = {**SMALL, "obstacles": [SMALL["obstacles"][0], ring]}
+    body["planner"] = {"algorithm": algorithm, "envelope": envelope}
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", obstacle="ring", field="obstacles[1].shape.points")
+
+
 @pytest.mark.parametrize(
     ("payload", "field"),
     [
@@ -216,10 +238,13 @@ def test_junk_bodies_are_clean_422s(client: TestClient, payload: bytes, field: s
 
 
 def test_a_body_must_be_json(client: TestClient) -> None:
-    for headers in ({}, {"content-type": "text/plain"}):
-        response = client.post("/v1/plan", content=json.dumps(SMALL), headers=headers)
-        assert response.status_code == 422
-        assert_error(response.json(), "invalid")
+    response = client.post("/v1/plan", content=json.dumps(SMALL))
+    assert response.status_code == 415
+    assert response.json() == error_body(
+        "unsupported_media_type",
+        "the body has no Content-Type; this endpoint takes application/json "
+        "(send 'Content-Type: application/json')",
+    )
     response = client.post("/v1/plan")
     assert response.json() == error_body("invalid", "a JSON request body is required")
 
@@ -318,10 +343,13 @@ def test_timeout_is_503(client: TestClient) -> None:
 
 def test_timeout_body_is_exact(client: TestClient, planner_raising: Callable[[BaseException], None]) -> None:
     planner_raising(planner.BudgetExceeded("planning exceeded its time budget of 0.001 s"))
-    response = client.post("/v1/plan", json={**SMALL, "request_id": "t"})
+    response = client.post("/v1/plan", json={**SMALL, "request_id": "t", "planner": {"time_budget_ms": 250}})
     assert response.status_code == 503
     assert response.json() == error_body(
-        "timeout", "planning exceeded its time budget of 0.001 s", request_id="t"
+        "timeout",
+        "planning did not finish within its time budget of 250 ms; raise planner.time_budget_ms "
+        "(this server allows up to 10000 ms) or simplify the environment",
+        request_id="t",
     )
 
 
@@ -544,3 +572,184 @@ def test_a_trajectory_motion_is_planned_and_a_misplaced_first_point_is_a_422_nam
     response = client.post("/v1/plan", json={**body, "obstacles": [late]})
     assert response.status_code == 422
     assert_error(response.json(), "invalid", field="obstacles[0].motion.trajectory")
+
+
+# --- strings that no UTF-8 document can hold ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("payload", "field"),
+    [
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], '
+            b'"request_id": "\\udfff"}',
+            "request_id",
+        ),
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], "name": "a\\ud800b"}',
+            "name",
+        ),
+        (
+            b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [5, 5], "obstacles": '
+            b'[{"id": "\\udfff", "shape": {"type": "circle", "center": [2, 2], "radius": 0.5}}]}',
+            "obstacles[0].id",
+        ),
+        (b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [1, 1], "\\udfff": 1}', None),
+    ],
+    ids=["request_id", "name", "obstacle_id", "unknown_key"],
+)
+def test_a_lone_surrogate_is_422_on_both_transports(
+    client: TestClient, payload: bytes, field: str | None
+) -> None:
+    """Rejected naming the field; a key that cannot be named is written with U+FFFD in the message."""
+    response = client.post("/v1/plan", content=payload, headers=PLANNING_HEADERS)
+    assert response.status_code == 422
+    document = response.json()
+    assert_error(document, "invalid", field=field)
+    status, body = core.handle_plan_bytes(payload, settings=Settings())
+    assert (status, json.loads(body)) == (422, document)
+    batch = client.post(
+        "/v1/plan/batch", content=b'{"requests": [' + payload + b"]}", headers=PLANNING_HEADERS
+    )
+    assert batch.status_code == 200
+    assert batch.json()["results"] == [document]
+
+
+# --- strict JSON types; JSON bodies only; every error reported -----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"robot": {"radius": "0.2", "speed": 0.5}}, "robot.radius"),
+        ({"robot": {"radius": 0.2, "speed": True}}, "robot.speed"),
+        ({"start": [True, False]}, "start[0]"),
+        ({"goal": ["4", 0]}, "goal[0]"),
+        ({"planner": {"time_budget_ms": True}}, "planner.time_budget_ms"),
+        ({"planner": {"time_budget_ms": 100.0}}, "planner.time_budget_ms"),
+        ({"planner": {"time_budget_ms": "100"}}, "planner.time_budget_ms"),
+        ({"request_id": 5}, "request_id"),
+        (
+            {"obstacles": [{"id": "c", "shape": {"type": "circle", "center": [2, 2], "radius": "1"}}]},
+            "obstacles[0].shape.radius",
+        ),
+    ],
+)
+def test_wire_types_are_strict_json(client: TestClient, change: dict[str, Any], field: str) -> None:
+    """A string is not a number, a boolean is not 1, an integer field takes no fraction."""
+    body = json.dumps({**SMALL, **change}).encode()
+    response = client.post("/v1/plan", content=body, headers=PLANNING_HEADERS)
+    assert response.status_code == 422
+    assert_error(response.json(), "invalid", field=field)
+    status, answer = core.handle_plan_bytes(body, settings=Settings())
+    assert (status, json.loads(answer)) == (422, response.json())
+
+
+def test_integers_are_still_numbers(client: TestClient) -> None:
+    body = {**SMALL, "robot": {"radius": 1, "clearance": 0, "speed": 2}, "start": [0, 0], "goal": [5, 0]}
+    assert client.post("/v1/plan", json={**body, "obstacles": []}).status_code == 200
+
+
+@pytest.mark.parametrize(
+    "content_type",
+    ["text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x", "text/json"],
+)
+@pytest.mark.parametrize("path", ["/v1/plan", "/v1/plan/batch", "/v1/plan.svg"])
+def test_a_body_not_declared_as_json_is_415_naming_its_type(
+    client: TestClient, content_type: str, path: str
+) -> None:
+    response = client.post(path, content=json.dumps(SMALL), headers={"content-type": content_type})
+    assert response.status_code == 415
+    media_type = content_type.partition(";")[0]
+    assert response.json() == error_body(
+        "unsupported_media_type",
+        f"the body is declared as {media_type!r}; this endpoint takes application/json "
+        "(send 'Content-Type: application/json')",
+    )
+    ErrorDocument.model_validate(response.json())
+
+
+def test_json_media_types_are_accepted(client: TestClient) -> None:
+    for content_type in ("application/json", "application/json; charset=utf-8", "application/vnd.x+json"):
+        response = client.post("/v1/plan", content=json.dumps(SMALL), headers={"content-type": content_type})
+        assert response.status_code == 200, content_type
+
+
+def test_every_validation_error_of_a_body_is_reported(client: TestClient) -> None:
+    body = {
+        "robot": {"radius": "0.2", "speed": 0.5},
+        "start": [True, 0],
+        "goal": [4, 0],
+        "planner": {"time_budget_ms": True},
+        "colour": "red",
+    }
+    response = client.post("/v1/plan", json=body)
+    assert response.status_code == 422
+    document = response.json()
+    ErrorDocument.model_validate(document)
+    error = document["error"]
+    assert [e["field"] for e in error["errors"]] == [
+        "robot.radius",
+        "start[0]",
+        "planner.time_budget_ms",
+        "colour",
+    ]
+    assert error["field"] == "robot.radius"
+    assert error["message"] == (
+        "robot.radius: Input should be a valid number (and 3 more errors, listed in 'errors')"
+    )
+    assert error["errors"][3] == {"field": "colour", "message": "colour: Extra inputs are not permitted"}
+    status, answer = core.handle_plan_bytes(json.dumps(body).encode(), settings=Settings())
+    assert (status, json.loads(answer)) == (422, document)
+
+
+def test_a_picture_of_a_scene_without_extent_is_drawn(client: TestClient) -> None:
+    """A plan that starts at its goal with a tiny robot has no extent in float64 (was a 500)."""
+    body = {"robot": {"radius": 1e-300, "speed": 1}, "start": [1e6, 1e6], "goal": [1e6, 1e6]}
+    response = client.post("/v1/plan.svg", json=body)
+    assert response.status_code == 200
+    assert response.text.startswith("<svg")
+
+
+# --- one source of truth for error codes; OpenAPI for generated clients ---------------------------
+
+
+def test_every_error_code_is_in_the_one_list() -> None:
+    import typing
+
+    from schemas.plan import ErrorCode
+    from service.cli import EXIT_CODES
+    from service.errors import CODES, ERROR_TABLE, HTTP_STATUS_CODES
+
+    assert set(typing.get_args(ErrorCode)) == set(CODES)
+    assert {kind.code for kind in ERROR_TABLE.values()} | set(HTTP_STATUS_CODES.values()) <= set(CODES)
+    assert set(EXIT_CODES) <= set(CODES)
+
+
+def test_openapi_operation_ids_and_error_statuses(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    ids = {
+        (path, method): operation["operationId"]
+        for path, item in spec["paths"].items()
+        for method, operation in item.items()
+    }
+    assert ids[("/v1/plan", "post")] == "plan"
+    assert ids[("/v1/plan/batch", "post")] == "planBatch"
+    assert ids[("/v1/plan.svg", "post")] == "planSvg"
+    assert ids[("/v1/examples/{name}", "get")] == "getExample"
+    for path in ("/v1/plan", "/v1/plan/batch", "/v1/plan.svg"):
+        responses = spec["paths"][path]["post"]["responses"]
+        for status in ("401", "408", "413", "415", "422", "431", "500", "503"):
+            assert status in responses, (path, status)
+            schema = responses[status]["content"]["application/json"]["schema"]
+            assert schema == {"$ref": "#/components/schemas/ErrorDocument"}
+    assert "`timeout`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
+    assert "`overloaded`" in spec["paths"]["/v1/plan"]["post"]["responses"]["503"]["description"]
+
+
+def test_metrics_have_process_metrics_request_durations_and_no_created_series(client: TestClient) -> None:
+    assert client.post("/v1/plan", json=SMALL).status_code == 200
+    text = client.get("/metrics").text
+    assert "process_resident_memory_bytes " in text and "process_cpu_seconds_total " in text
+    assert 'detour_http_request_duration_seconds_count{endpoint="/v1/plan",status="200"} 1.0' in text
+    assert "_created" not in text

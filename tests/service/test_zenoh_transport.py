@@ -23,6 +23,7 @@ from service.client import DetourClient
 from service.errors import INTERNAL_MESSAGE
 from service.settings import Settings
 from service.zenoh_adapter import BUSY_MESSAGE, JSON, ZenohAdapter
+from service.zenoh_config import client_config
 from service.zenoh_keys import Keys
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
@@ -424,3 +425,155 @@ def test_a_second_replica_on_a_taken_endpoint_joins_the_first() -> None:
                     assert reply.ok and reply.attachment == adapter.replica_id
         finally:
             second.close()
+
+
+# --- no request ends a planning thread; a replica without threads withdraws itself ----------------
+
+SURROGATE_ID = (
+    b'{"robot": {"radius": 0.2, "speed": 1}, "start": [0, 0], "goal": [4, 0], "request_id": "\\udfff"}'
+)
+
+
+def test_lone_surrogates_are_422_and_the_threads_go_on() -> None:
+    """Twice as many such bodies as planning threads, on both paths: every later query is answered."""
+    with replica(threads=2) as (adapter, listen), peer(listen) as session:
+        for _ in range(4):
+            reply = get_one(session, KEYS.plan, SURROGATE_ID)
+            assert reply == Reply(
+                False,
+                error_body(
+                    "invalid",
+                    "request_id: must be valid Unicode text; a lone surrogate (U+DFFF) is not",
+                    field="request_id",
+                ),
+                "application/json",
+                None,
+                None,
+            )
+        plans: list[dict[str, Any]] = []
+        subscriber = session.declare_subscriber(
+            KEYS.robot_plan("s1"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+        )
+        time.sleep(0.2)  # the subscription reaches the replica
+        for _ in range(4):
+            session.put(KEYS.robot_request("s1"), SURROGATE_ID, encoding=JSON)
+        _wait(lambda: len(plans) == 4, timeout=10)
+        assert {p["error"]["field"] for p in plans} == {"request_id"}
+        subscriber.undeclare()
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
+        assert adapter.state == "ok"
+
+
+def test_a_bug_in_answering_is_internal_and_the_thread_goes_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.zenoh_adapter as adapter_module
+
+    real = adapter_module.answer
+    calls = []
+
+    def flaky(payload: bytes, **kwargs: Any) -> Any:
+        calls.append(payload)
+        if len(calls) <= 2:
+            raise RuntimeError("a bug outside the core's own guard")
+        return real(payload, **kwargs)
+
+    monkeypatch.setattr(adapter_module, "answer", flaky)
+    with replica(threads=1) as (adapter, listen), peer(listen) as session:
+        for _ in range(2):
+            reply = get_one(session, KEYS.plan, json.dumps(SMALL).encode())
+            assert reply.document == error_body("internal", INTERNAL_MESSAGE)
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
+
+
+class _Fatal(BaseException):
+    """What no ``except Exception`` catches: the only way left for a planning thread to end."""
+
+
+def test_a_replica_whose_threads_died_is_not_ready_and_withdraws_its_token(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import service.zenoh_adapter as adapter_module
+
+    def fatal(payload: bytes, **kwargs: Any) -> Any:
+        raise _Fatal
+
+    monkeypatch.setattr(threading, "excepthook", lambda args: None)  # the deaths are the point
+    settings, listen = zenoh_settings(threads=2)
+    with TestClient(create_app(settings)) as client, peer(listen) as session:
+        assert client.get("/readyz").status_code == 200
+        adapter = client.app.state.detour.zenoh  # type: ignore[attr-defined]
+        monkeypatch.setattr(adapter_module, "answer", fatal)
+        for _ in range(2):  # each kills one thread; the querier gets no reply
+            assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+        _wait(lambda: adapter.state != "ok")
+        response = client.get("/readyz")
+        assert (response.status_code, response.json()) == (
+            503,
+            {"status": "not_ready", "checks": {"planner": "ok", "zenoh": "unavailable (no planning thread)"}},
+        )
+        _wait(lambda: not [r for r in session.liveliness().get("detour/replicas/*", timeout=1) if r.ok])
+        assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+        assert client.post("/v1/plan", json=SMALL).status_code == 200  # HTTP still serves
+
+
+def test_an_oversized_payload_is_refused_before_it_is_queued(monkeypatch: pytest.MonkeyPatch) -> None:
+    queued: list[int] = []
+    real_submit = ZenohAdapter._submit
+
+    def submit(self: ZenohAdapter, job: Any) -> None:
+        queued.append(len(job.payload))
+        real_submit(self, job)
+
+    monkeypatch.setattr(ZenohAdapter, "_submit", submit)
+    big = json.dumps({**SMALL, "description": "x" * 5000}).encode()
+    expected = error_body("too_large", f"the body has {len(big)} bytes; this server accepts at most 2000")
+    with replica(threads=1, max_body_bytes=2000) as (adapter, listen), peer(listen) as session:
+        assert get_one(session, KEYS.plan, big) == Reply(False, expected, "application/json", None, None)
+        plans: list[dict[str, Any]] = []
+        subscriber = session.declare_subscriber(
+            KEYS.robot_plan("big"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+        )
+        time.sleep(0.2)  # the subscription reaches the replica
+        session.put(KEYS.robot_request("big"), big, encoding=JSON)
+        _wait(lambda: len(plans) == 1)
+        assert plans == [expected]
+        subscriber.undeclare()
+        assert queued == []
+        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok and len(queued) == 1
+
+
+# --- access control: Zenoh's own user/password authentication -----------------------------------
+
+
+def test_user_password_authentication_from_the_zenoh_config_file(tmp_path: Any) -> None:
+    """Only a session with the right credentials reaches a replica whose config file requires them."""
+    users = tmp_path / "users.txt"
+    users.write_text("robot-7:s3cret\n")
+    config = tmp_path / "zenoh.json5"
+    config.write_text(
+        json.dumps(
+            {
+                "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+                "transport": {"auth": {"usrpwd": {"dictionary_file": str(users)}}},
+            }
+        )
+    )
+    with replica(config_file=config) as (adapter, listen):
+        authenticated = zenoh.open(client_config([listen], mode="client", credentials=("robot-7", "s3cret")))
+        try:
+            reply = get_one(authenticated, KEYS.plan, json.dumps(SMALL).encode())
+            assert reply.ok and reply.attachment == adapter.replica_id
+        finally:
+            authenticated.close()
+        for credentials in (None, ("robot-7", "wrong"), ("intruder", "s3cret")):
+            with pytest.raises(zenoh.ZError):  # the replica refuses the connection
+                zenoh.open(client_config([listen], mode="client", credentials=credentials)).close()
+            peer_session = zenoh.open(client_config([listen], mode="peer", credentials=credentials))
+            try:  # a peer opens anyway (it would listen), but nothing of the replica reaches it
+                assert list(peer_session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
+            finally:
+                peer_session.close()
+        client = DetourClient([listen], mode="client", credentials=("robot-7", "s3cret"))
+        try:
+            assert client.plan(SMALL)["status"] == "ok"
+        finally:
+            client.close()
