@@ -131,10 +131,7 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
 
     // Nodes: convex corners (radius s) and circle obstacles (radius r + s), unless buried inside
     // another obstacle or wholly outside the workspace.
-    auto buried = [&](V2 c, int32_t own_polygon, int32_t own_disc) {
-        int32_t own = own_polygon >= 0 ? own_polygon : static_cast<int32_t>(n_poly) + own_disc;
-        return inside_shape(c, own);
-    };
+    auto buried = [&](V2 c, int32_t own_polygon) { return inside_shape(c, own_polygon); };
     auto outside = [&](V2 c, double r) {
         return has_workspace_ && (c.x + r < ws_[0] - tol_ || c.x - r > ws_[2] + tol_ || c.y + r < ws_[1] - tol_ ||
                                   c.y - r > ws_[3] + tol_);
@@ -147,14 +144,29 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
             V2 ein = unit(v - prev), eout = unit(next - v);
             double c = cross(ein, eout);
             if (!(c > 1e-12)) continue;  // reflex or straight: never a bend
-            if (outside(v, s) || buried(v, static_cast<int32_t>(p), -1)) continue;
+            if (outside(v, s) || buried(v, static_cast<int32_t>(p))) continue;
             nodes_.push_back({v, s, ein, eout, std::atan2(c, dot(ein, eout)), false});
             if (deadline.expired()) throw Expired{};
         }
     }
+    // A circle obstacle's node is dropped only when another disc covers it (of two equal discs,
+    // the later one): its centre inside another obstacle says nothing about its rim.
+    auto covered = [&](size_t k) {
+        const Disc& d = discs_[k];
+        const int32_t n_poly_i = static_cast<int32_t>(n_poly);
+        int i0 = shape_grid_.cx(d.c.x), j0 = shape_grid_.cy(d.c.y);
+        for (const int32_t* q = shape_grid_.begin(i0, j0); q != shape_grid_.end(i0, j0); ++q) {
+            if (*q < n_poly_i || static_cast<size_t>(*q - n_poly_i) == k) continue;
+            size_t o = static_cast<size_t>(*q - n_poly_i);
+            const Disc& e = discs_[o];
+            double gap = e.r - (norm(d.c - e.c) + d.r);
+            if (gap > tol_ || (gap >= -tol_ && o < k && std::fabs(e.r - d.r) <= tol_)) return true;
+        }
+        return false;
+    };
     for (size_t k = 0; k < discs_.size(); ++k) {
         const Disc& d = discs_[k];
-        if (outside(d.c, d.r + s) || buried(d.c, -1, static_cast<int32_t>(k))) continue;
+        if (outside(d.c, d.r + s) || covered(k)) continue;
         nodes_.push_back({d.c, d.r + s, {1, 0}, {1, 0}, kTwoPi, true});
     }
     Box nb{all};

@@ -86,14 +86,16 @@ def signed_area(points: Array) -> float:
         return 0.0
     p = points - points[0]  # shift for precision with large coordinates, as polygon_centroid
     x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    # p[0] is the origin, so the closing edge adds nothing: slices instead of np.roll's copies.
+    return 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))
 
 
 def polygon_centroid(points: Array) -> Array:
     """Area centroid of a simple polygon (either orientation)."""
     origin = points[0]
     p = points - origin  # shift for precision with large coordinates
-    q = np.roll(p, -1, axis=0)
+    # p[0] is the origin, so the closing edge adds nothing: slices instead of np.roll's copy.
+    p, q = p[:-1], p[1:]
     w = cross(p, q)
     area2 = float(w.sum())
     if area2 == 0.0:
@@ -235,7 +237,13 @@ def clip_convex(polygon: Array, normal: Array, offset: float) -> Array:
     """
     if len(polygon) == 0:
         return polygon
-    values = polygon @ normal - offset
+    # Regions in (s, t) may reach t = inf: a normal component below 1e-15 of the other is zero
+    # (not a denormal that turns inf into -inf), and zero components are left out of the dot
+    # product and the interpolation (0 * inf is NaN).
+    normal = np.where(np.abs(normal) < 1e-15 * float(np.abs(normal).max()), 0.0, normal)
+    with np.errstate(invalid="ignore"):
+        terms = np.where(normal != 0.0, polygon * normal, 0.0)
+    values = terms.sum(axis=1) - offset
     keep: list[Array] = []
     n = len(polygon)
     for i in range(n):
@@ -244,7 +252,10 @@ def clip_convex(polygon: Array, normal: Array, offset: float) -> Array:
         if vc <= 0:
             keep.append(cur)
         if (vc < 0 < vn) or (vn < 0 < vc):
-            keep.append(cur + (nxt - cur) * (vc / (vc - vn)))
+            frac = vc / (vc - vn) if np.isfinite(vc - vn) else (0.0 if np.isfinite(vc) else 1.0)
+            with np.errstate(invalid="ignore"):
+                point = cur + (nxt - cur) * frac
+            keep.append(np.where(cur == nxt, cur, point))
     return np.array(keep, dtype=np.float64).reshape(-1, 2)
 
 

@@ -28,6 +28,7 @@ plane). Every returned plan is collision-free with respect to the envelopes.
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -83,7 +84,7 @@ def side_step_points(path: Array, movers: Sequence[MovingEnvelope], margin: floa
         times |= {0.0, *[float(t) for t in traj.times]}
         lo, hi = mv.lo - margin, mv.hi + margin
         corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-        for t in sorted(times):
+        for t in sorted(x for x in times if math.isfinite(x)):  # a never-ending region has no end instant
             pts.append(corners + traj.offset_at(t))
     return np.vstack(pts) if pts else np.zeros((0, 2))
 

@@ -249,9 +249,8 @@ def test_the_wheel_ships_every_bundled_example() -> None:
     """The image lists the examples because the wheel installs them where service.examples looks."""
     from service.examples import INSTALLED_EXAMPLES
 
-    meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    data_files = meta["tool"]["setuptools"]["data-files"]
-    assert data_files == {"share/detour/examples": ["examples/*.json"]}
+    cmake = (ROOT / "CMakeLists.txt").read_text(encoding="utf-8")
+    assert "install(DIRECTORY examples/ DESTINATION ${SKBUILD_DATA_DIR}/share/detour/examples" in cmake
     assert INSTALLED_EXAMPLES.parts[-3:] == ("share", "detour", "examples")
     patterns = ignore_patterns()
     for path in sorted((ROOT / "examples").glob("*.json")):
@@ -326,7 +325,9 @@ def test_dockerignore_keeps_tests_caches_and_venvs_out_and_the_source_in() -> No
     ):
         assert docker_ignored(path, patterns), f"{path} would enter the build context"
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    packages = meta["tool"]["setuptools"]["packages"]
+    packages = meta["tool"]["scikit-build"]["wheel.packages"] if "wheel.packages" in meta["tool"][
+        "scikit-build"
+    ] else meta["tool"]["scikit-build"]["wheel"]["packages"]
     kept = ["pyproject.toml", "wheelhouse/numpy-2.0-cp311.whl", "examples/paper-static.json"]
     kept += ["CMakeLists.txt", "kernel/src/kernel.cpp"]
     for path in [*kept, *(f"{p}/__init__.py" for p in packages)]:

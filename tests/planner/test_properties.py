@@ -28,20 +28,22 @@ HONEST = {"no_path", "start_blocked", "goal_blocked"}
 
 
 def static_reference_length(env: planner.Environment, algorithm: str) -> float:
-    """The brute-force shortest length over the envelopes the algorithm plans around."""
+    """The brute-force shortest length over the envelopes the algorithm plans around, as GEOS
+    polygons (outer approximations: no path around them is never a path the planners lack)."""
+    import shapely
+
+    from planner.envelopes import envelope_geometry
+    from planner.visibility import _scene_tolerance
+
     envelope = planner.DEFAULT_ENVELOPE[algorithm]
-    static = dataclasses.replace(env, obstacles=env.static_obstacles)
-    m = planner.prepare(static, algorithm="visibility", envelope=envelope).static_map
+    shapes = [o.shape for o in env.static_obstacles]
+    tol = _scene_tolerance(shapes, env.workspace)
+    geometry = envelope_geometry(shapes, env.robot.safety - tol, envelope)
+    rings = shapely.get_rings(shapely.get_parts(geometry))
+    points = np.vstack([shapely.get_coordinates(r)[:-1] for r in rings]) if len(rings) else np.zeros((0, 2))
     w = env.workspace
     box = None if w is None else (w.min_x, w.min_y, w.max_x, w.max_y)
-    return reference_length(
-        m.envelopes.geometry,  # type: ignore[attr-defined]
-        m.envelopes.points,  # type: ignore[attr-defined]
-        np.asarray(env.start),
-        np.asarray(env.goal),
-        box,
-        tol=m.tol,  # type: ignore[attr-defined]
-    )
+    return reference_length(geometry, points, np.asarray(env.start), np.asarray(env.goal), box, tol=tol)
 
 
 def check_honest(env: planner.Environment, algorithm: str, exc: planner.PlannerError) -> None:

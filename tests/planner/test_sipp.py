@@ -9,6 +9,7 @@ the independent verifier.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -52,13 +53,16 @@ def assert_verified(env: planner.Environment, rows: np.ndarray) -> None:
     assert (np.diff(rows[:, 2]) >= 0).all()
 
 
-def test_without_moving_obstacles_it_is_the_static_shortest_path() -> None:
+def test_without_moving_obstacles_it_drives_its_graph_without_waiting() -> None:
+    # Its graph's standing points circumscribe the circles in pi/4 steps, so its path is at most
+    # tan(pi/8) / (pi/8) - 1 (5.5 %) longer than the true shortest path, never shorter.
     env = load_environment("paper-static")
     rows, waits, stats = search(env)
     assert_verified(env, rows)
     assert waits == ()
     length = float(np.hypot(*np.diff(static_path(env), axis=0).T).sum())
-    assert rows[-1, 2] == pytest.approx(length / env.robot.speed, rel=1e-9)
+    bound = math.tan(math.pi / 8) / (math.pi / 8)
+    assert length / env.robot.speed - 1e-9 <= rows[-1, 2] <= bound * length / env.robot.speed
     assert stats["expansions"] >= 1 and stats["graph_vertices"] >= 2
 
 

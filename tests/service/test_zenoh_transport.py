@@ -574,6 +574,6 @@ def test_user_password_authentication_from_the_zenoh_config_file(tmp_path: Any) 
                 peer_session.close()
         client = DetourClient([listen], mode="client", credentials=("robot-7", "s3cret"))
         try:
-            assert client.plan(SMALL)["status"] == "ok"
+            assert client.plan(SMALL).status == "ok"
         finally:
             client.close()
