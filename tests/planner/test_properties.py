@@ -12,8 +12,6 @@ SIPP's bounded search says it gave up (the paper's planner is not complete among
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
