@@ -47,6 +47,7 @@ the origin (1e8 m) plans like the same scene at the origin.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -104,7 +105,7 @@ class StaticMap:
         of :data:`STANDING_STEP` (its corner itself for a point robot), where free.
     """
 
-    __slots__ = ("envelope", "safety", "tol", "workspace", "vertices", "_kernel", "_origin", "_ein", "_eout")
+    __slots__ = ("envelope", "safety", "tol", "workspace", "_kernel", "_origin", "_standing", "_lock")
 
     def __init__(
         self,
@@ -122,11 +123,27 @@ class StaticMap:
         self.safety = safety
         self.tol = tol
         self.workspace = workspace
-        pts, ein, eout = _standing_points(kernel)
-        free = kernel.points_free(pts).astype(bool) if len(pts) else np.zeros(0, bool)
-        self.vertices = as_points(pts[free] + origin)
-        self._ein = _frozen(ein[free])
-        self._eout = _frozen(eout[free])
+        self._standing: tuple[Array, Array, Array] | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def vertices(self) -> Array:
+        """``(n, 2)`` standing points for the timing layer (see the class docstring)."""
+        return self._standing_points()[0]
+
+    def _standing_points(self) -> tuple[Array, Array, Array]:
+        # Only the timing layer needs them: computed on first use, once (under a lock; the value
+        # never changes afterwards, so readers need none).
+        got = self._standing
+        if got is None:
+            with self._lock:
+                got = self._standing
+                if got is None:
+                    pts, ein, eout = _standing_points(self._kernel)
+                    free = self._kernel.points_free(pts).astype(bool) if len(pts) else np.zeros(0, bool)
+                    got = (as_points(pts[free] + self._origin), _frozen(ein[free]), _frozen(eout[free]))
+                    self._standing = got
+        return got
 
     @property
     def node_count(self) -> int:
@@ -228,7 +245,8 @@ class StaticMap:
         """Is the line along ``d`` through vertex ``idx`` tangent there (both sides of the vertex's
         polygon on one side of it, within tol)?"""
         tl = self.tol * np.hypot(d[:, 0], d[:, 1])
-        ein, eout = self._ein[idx], self._eout[idx]
+        _, ein_all, eout_all = self._standing_points()
+        ein, eout = ein_all[idx], eout_all[idx]
         c1 = ein[:, 0] * d[:, 1] - ein[:, 1] * d[:, 0]
         c2 = d[:, 0] * eout[:, 1] - d[:, 1] * eout[:, 0]
         return np.asarray((((c1 >= -tl) & (c2 >= -tl)) | ((c1 <= tl) & (c2 <= tl))) & (tl > 0))
@@ -283,29 +301,26 @@ def _timeout(budget: Budget | None) -> BudgetExceeded:
     return BudgetExceeded(f"planning exceeded its time budget{limit}")
 
 
-def _scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None) -> float:
-    """:func:`planner.geometry.tolerance` of the scene's size (its bounding box's larger side).
+def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[float, Array]:
+    """The scene's tolerance and centre (of the bounding box of its shapes and workspace).
 
-    The size, not the largest coordinate: coordinates reach the kernel relative to the scene's
-    centre, so a small scene far from the origin keeps a tolerance relative to its own features.
+    The tolerance is :func:`planner.geometry.tolerance` of the scene's *size* (the box's larger
+    side), not of its largest coordinate: coordinates reach the kernel relative to the centre, so
+    a small scene far from the origin keeps a tolerance relative to its own features.
     """
     boxes = [sh.bounds for sh in shapes]
     if workspace is not None:
         boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
     if not boxes:
-        return tolerance(1.0)
+        return tolerance(1.0), np.zeros(2)
     b = np.asarray(boxes, dtype=np.float64)
-    return tolerance(max(float(b[:, 2].max() - b[:, 0].min()), float(b[:, 3].max() - b[:, 1].min())))
+    x0, y0, x1, y1 = float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max())
+    return tolerance(max(x1 - x0, y1 - y0)), np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
 
 
-def _origin(shapes: Sequence[Shape], workspace: Workspace | None) -> Array:
-    boxes = [sh.bounds for sh in shapes]
-    if workspace is not None:
-        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
-    if not boxes:
-        return np.zeros(2)
-    b = np.asarray(boxes, dtype=np.float64)
-    return np.array([0.5 * (b[:, 0].min() + b[:, 2].max()), 0.5 * (b[:, 1].min() + b[:, 3].max())])
+def _scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None) -> float:
+    """The scene's tolerance (see :func:`_scene_frame`)."""
+    return _scene_frame(shapes, workspace)[0]
 
 
 def prepare(
@@ -341,8 +356,7 @@ def prepare(
     if envelope not in ENVELOPE_KINDS:
         raise InvalidEnvironment(f"unknown envelope {envelope!r}", field="planner.envelope")
     shapes = tuple(o.shape for o in obstacles if not o.is_moving)
-    tol = _scene_tolerance(shapes, workspace)
-    origin = _origin(shapes, workspace)
+    tol, origin = _scene_frame(shapes, workspace)
     safety = robot.safety
     polygons: list[Array] = []
     discs: list[tuple[float, float, float]] = []
