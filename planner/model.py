@@ -254,22 +254,16 @@ class Plan:
 
     @property
     def segments(self) -> tuple[Segment, ...]:
-        out = []
-        w = self.waypoints
-        for i in range(len(w) - 1):
-            a, b = w[i], w[i + 1]
-            length = float(np.hypot(b[0] - a[0], b[1] - a[1]))
-            if length > 0:
-                out.append(
-                    Segment(
-                        (float(a[0]), float(a[1])),
-                        (float(b[0]), float(b[1])),
-                        float(a[2]),
-                        float(b[2]),
-                        length,
-                    )
-                )
-        return tuple(out)
+        w = np.asarray(self.waypoints, dtype=np.float64)
+        if len(w) < 2:
+            return ()
+        lengths = np.hypot(*np.diff(w[:, :2], axis=0).T)
+        moving = np.flatnonzero(lengths > 0)
+        # One conversion to Python floats for all of them (a float() per value costs more).
+        a, b, ln = w[moving].tolist(), w[moving + 1].tolist(), lengths[moving].tolist()
+        return tuple(
+            Segment((p[0], p[1]), (q[0], q[1]), p[2], q[2], d) for p, q, d in zip(a, b, ln, strict=True)
+        )
 
     @property
     def length(self) -> float:

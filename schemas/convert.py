@@ -151,14 +151,16 @@ def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, 
         "status": "ok",
         "algorithm": plan.algorithm,
         "envelope": plan.envelope,
-        "waypoints": [{"x": float(x), "y": float(y), "t": float(t)} for x, y, t in plan.waypoints],
+        "waypoints": [
+            {"x": x, "y": y, "t": t} for x, y, t in np.asarray(plan.waypoints, dtype=float).tolist()
+        ],
         "segments": [
             {
-                "start": _pt(s.start),
-                "end": _pt(s.end),
-                "t_start": float(s.t_start),
-                "t_end": float(s.t_end),
-                "length": float(s.length),
+                "start": list(s.start),
+                "end": list(s.end),
+                "t_start": s.t_start,
+                "t_end": s.t_end,
+                "length": s.length,
             }
             for s in plan.segments
         ],
