@@ -204,11 +204,8 @@ class ZenohAdapter:
             self.keys.prefix,
         )
 
-    def close(self) -> None:
-        """Withdraw the token, undeclare, answer what is queued with ``overloaded``, close.
-
-        Idempotent. Waits for plans already running (at most their budget).
-        """
+    def _undeclare_all(self) -> None:
+        """Withdraw the liveliness token and undeclare every queryable and subscriber."""
         for entity in [self._token, *reversed(self._declared)]:
             if entity is not None:
                 try:
@@ -216,6 +213,13 @@ class ZenohAdapter:
                 except zenoh.ZError:
                     pass
         self._token, self._declared = None, []
+
+    def close(self) -> None:
+        """Withdraw the token, undeclare, answer what is queued with ``overloaded``, close.
+
+        Idempotent. Waits for plans already running (at most their budget).
+        """
+        self._undeclare_all()
         self._stopping.set()
         for _ in self._threads:
             self._queue.put(None)  # workers drain (refusing) what is queued, so this never waits long
@@ -341,13 +345,7 @@ class ZenohAdapter:
                 return
             self.state = "unavailable (no planning thread)"
             self._withdrawn = True
-            for entity in [self._token, *reversed(self._declared)]:
-                if entity is not None:
-                    try:
-                        entity.undeclare()
-                    except zenoh.ZError:
-                        pass
-            self._token, self._declared = None, []
+            self._undeclare_all()
         while True:  # nobody is left to plan what is queued
             try:
                 job = self._queue.get_nowait()
