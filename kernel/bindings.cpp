@@ -89,6 +89,7 @@ NB_MODULE(_kernel, m) {
         .def_prop_ro("need", &detour::StaticMap::need)
         .def_prop_ro("node_count", [](const detour::StaticMap& s) { return s.nodes().size(); })
         .def_prop_ro("feature_count", &detour::StaticMap::feature_count)
+        .def_prop_ro("nbytes", &detour::StaticMap::memory_bytes, "Bytes the map holds.")
         .def(
             "nodes",
             [](const detour::StaticMap& s) {

@@ -123,6 +123,13 @@ class StaticMap {
     double tol() const { return tol_; }
     double max_rho() const { return max_rho_; }
     size_t feature_count() const { return edges_.size() + discs_.size(); }
+    // Bytes the map holds (what a cache of maps counts against its budget).
+    size_t memory_bytes() const {
+        auto grid = [](const Grid& g) { return (g.start.capacity() + g.items.capacity()) * sizeof(int32_t); };
+        return sizeof(*this) + vertices_.capacity() * sizeof(V2) + offsets_.capacity() * sizeof(int32_t) +
+               edges_.capacity() * sizeof(Edge) + discs_.capacity() * sizeof(Disc) +
+               nodes_.capacity() * sizeof(Node) + grid(grid_) + grid(node_grid_) + grid(shape_grid_);
+    }
     const std::vector<Node>& nodes() const { return nodes_; }
     const Grid& node_grid() const { return node_grid_; }
     const std::vector<Edge>& edges() const { return edges_; }

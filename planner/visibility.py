@@ -146,6 +146,13 @@ class StaticMap:
         return got
 
     @property
+    def nbytes(self) -> int:
+        """Bytes the map holds (the kernel's, plus the standing points once computed): what a
+        cache of prepared maps counts against its budget."""
+        extra = sum(a.nbytes for a in self._standing) if self._standing is not None else 0
+        return int(self._kernel.nbytes) + extra
+
+    @property
     def node_count(self) -> int:
         """Circles a path may wrap (convex corners and circle obstacles)."""
         return int(self._kernel.node_count)
