@@ -17,7 +17,6 @@
 // arrival another settled label of the same circle reaches at no more cost is not expanded.
 #include "shortest_path.hpp"
 
-#include <cstdio>
 #include <queue>
 #include <unordered_map>
 
@@ -335,10 +334,6 @@ PathResult Search::run() {
         tick();
         Entry e = heap_.top();
         heap_.pop();
-#ifdef DETOUR_TRACE
-        fprintf(stderr, "pop f=%.4f g=%.4f label=%d band=%d pos=%d node=%d sig=%d\n", e.f, e.g, e.label, e.band, e.pos,
-                labels_[e.label].node, labels_[e.label].sigma);
-#endif
         if (e.band >= 0) {
             offer(e.label, e.band, std::max(e.pos, 0));
             continue;
