@@ -226,13 +226,7 @@ class ZenohAdapter:
         for thread in self._threads:
             thread.join(timeout=self.settings.max_time_budget_ms / 1000.0 + 5.0)
         self._threads = []
-        while True:  # what a callback queued while the workers were stopping
-            try:
-                job = self._queue.get_nowait()
-            except queue.Empty:
-                break
-            if job is not None:
-                self._send(job, refusal(job.payload, STOPPING_MESSAGE))
+        self._refuse_queued()  # what a callback queued while the workers were stopping
         if self._live is not None:
             self._live.close()
             self._live = None
@@ -346,11 +340,15 @@ class ZenohAdapter:
             self.state = "unavailable (no planning thread)"
             self._withdrawn = True
             self._undeclare_all()
-        while True:  # nobody is left to plan what is queued
+        self._refuse_queued()  # nobody is left to plan what is queued
+
+    def _refuse_queued(self) -> None:
+        """Answer every job still queued with the stopping refusal."""
+        while True:
             try:
                 job = self._queue.get_nowait()
             except queue.Empty:
-                break
+                return
             if job is not None:
                 self._send(job, refusal(job.payload, STOPPING_MESSAGE))
 
