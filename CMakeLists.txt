@@ -17,7 +17,10 @@ find_package(nanobind CONFIG REQUIRED)
 nanobind_add_module(_kernel NB_STATIC NOMINSIZE
   kernel/bindings.cpp
   kernel/static_map.cpp
-  kernel/shortest_path.cpp)
+  kernel/shortest_path.cpp
+  kernel/moving.cpp
+  kernel/timing.cpp
+  kernel/safe_interval.cpp)
 target_compile_options(_kernel PRIVATE -O2 -Wall -Wextra)
 install(TARGETS _kernel LIBRARY DESTINATION planner)
 

@@ -6,6 +6,7 @@
 // is checked inside; on expiry the call raises KernelTimeout and returns nothing late.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/unique_ptr.h>
 
@@ -13,7 +14,9 @@
 #include <stdexcept>
 
 #include "arcs.hpp"
+#include "safe_interval.hpp"
 #include "shortest_path.hpp"
+#include "timing.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -71,6 +74,64 @@ std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& off
         }
     }
     if (expired) throw KernelTimeout("preparing the map ran out of time");
+    return out;
+}
+
+using Rows3 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+
+std::unique_ptr<detour::Movers> build_movers(int32_t count, const Rows3& pieces, const Points& vertices,
+                                             const Ints& offsets, const Ints& owners, double grow,
+                                             const Rows3& discs) {
+    if (count < 0) throw std::invalid_argument("count must be >= 0");
+    if (pieces.shape(0) > 0 && pieces.shape(1) != 7)
+        throw std::invalid_argument("pieces must be (k, 7): mover, t0, t1, ox, oy, vx, vy");
+    std::vector<detour::Piece> ps;
+    for (size_t k = 0; k < pieces.shape(0); ++k) {
+        auto mover = static_cast<int32_t>(pieces(k, 0));
+        if (mover < 0 || mover >= count) throw std::invalid_argument("a piece's mover is out of range");
+        ps.push_back({mover, pieces(k, 1), pieces(k, 2), {pieces(k, 3), pieces(k, 4)}, {pieces(k, 5), pieces(k, 6)}});
+    }
+    std::vector<V2> verts = as_points(vertices);
+    std::vector<int32_t> offs(offsets.data(), offsets.data() + offsets.shape(0));
+    std::vector<int32_t> own(owners.data(), owners.data() + owners.shape(0));
+    if (!offs.empty() && (offs.front() != 0 || offs.back() != static_cast<int32_t>(verts.size())))
+        throw std::invalid_argument("offsets must run from 0 to the number of vertices");
+    if (!(offs.empty() && own.empty()) && offs.size() != own.size() + 1)
+        throw std::invalid_argument("one owner per polygon");
+    for (size_t k = 0; k + 1 < offs.size(); ++k)
+        if (offs[k + 1] - offs[k] < 3) throw std::invalid_argument("a polygon needs at least 3 vertices");
+    for (int32_t o : own)
+        if (o < 0 || o >= count) throw std::invalid_argument("a polygon's mover is out of range");
+    if (discs.shape(0) > 0 && discs.shape(1) != 4) throw std::invalid_argument("discs must be (k, 4): mover, x, y, r");
+    std::vector<detour::DiscPart> ds;
+    for (size_t k = 0; k < discs.shape(0); ++k) {
+        auto mover = static_cast<int32_t>(discs(k, 0));
+        if (mover < 0 || mover >= count) throw std::invalid_argument("a disc's mover is out of range");
+        ds.push_back({mover, {discs(k, 1), discs(k, 2)}, discs(k, 3)});
+    }
+    return std::make_unique<detour::Movers>(count, std::move(ps), verts, offs, own, grow, std::move(ds));
+}
+
+nb::ndarray<nb::numpy, double> rows_array(const std::vector<detour::Row>& rows) {
+    std::vector<double> flat;
+    flat.reserve(rows.size() * 3);
+    for (const auto& r : rows) flat.insert(flat.end(), {r.x, r.y, r.t});
+    size_t n = rows.size();
+    return owned(std::move(flat), {n, 3});
+}
+
+// Waits as (k, 5) rows: x, y, t, duration, mover (-1: none to blame).
+nb::ndarray<nb::numpy, double> waits_array(const std::vector<detour::TimedWait>& waits) {
+    std::vector<double> flat;
+    for (const auto& w : waits) flat.insert(flat.end(), {w.p.x, w.p.y, w.t, w.duration, static_cast<double>(w.mover)});
+    size_t n = waits.size();
+    return owned(std::move(flat), {n, 5});
+}
+
+std::vector<detour::Row> as_rows(const Rows3& a) {
+    if (a.shape(0) > 0 && a.shape(1) != 3) throw std::invalid_argument("expected an (n, 3) array");
+    std::vector<detour::Row> out(a.shape(0));
+    for (size_t k = 0; k < a.shape(0); ++k) out[k] = {a(k, 0), a(k, 1), a(k, 2)};
     return out;
 }
 
@@ -162,5 +223,143 @@ NB_MODULE(_kernel, m) {
                 detour::Scratch scratch;
                 return s.clearance({x, y}, cap, scratch);
             },
-            "x"_a, "y"_a, "cap"_a, "Distance from (x, y) to the nearest obstacle, at most cap.");
+            "x"_a, "y"_a, "cap"_a, "Distance from (x, y) to the nearest obstacle, at most cap.")
+        .def(
+            "timed_search",
+            [](const detour::StaticMap& s, const detour::Movers& mv, const Points& pts, const Points& ein,
+               const Points& eout, double sx, double sy, double gx, double gy, const Points& extra, double speed,
+               double tol, double upper, uint64_t max_expansions, double seconds) {
+                detour::StandingPoints sp{as_points(pts), as_points(ein), as_points(eout)};
+                if (sp.ein.size() != sp.p.size() || sp.eout.size() != sp.p.size())
+                    throw std::invalid_argument("one pair of side directions per standing point");
+                if (!(speed > 0)) throw std::invalid_argument("speed must be positive");
+                detour::TimedSearchInput in{{sx, sy}, {gx, gy}, speed, tol, upper, max_expansions, as_points(extra)};
+                detour::TimedSearchResult r;
+                {
+                    nb::gil_scoped_release release;
+                    detour::Deadline deadline(seconds);
+                    r = detour::timed_search(s, sp, mv, in, deadline);
+                }
+                if (r.status == detour::TimedSearchResult::expired)
+                    throw KernelTimeout("the safe-interval search ran out of time");
+                return nb::make_tuple(static_cast<int>(r.status), rows_array(r.rows), waits_array(r.waits),
+                                      r.expansions, r.graph_vertices, r.chains);
+            },
+            "movers"_a, "points"_a, "ein"_a, "eout"_a, "sx"_a, "sy"_a, "gx"_a, "gy"_a, "extra"_a, "speed"_a,
+            "tol"_a, "upper"_a, "max_expansions"_a, "seconds"_a,
+            "Earliest arrival over the standing points' graph among the movers: (status 0 found / 1 no path "
+            "/ 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices, chains).")
+;
+
+    nb::class_<detour::Movers>(m, "Movers")
+        .def_static("build", &build_movers, "count"_a, "pieces"_a, "vertices"_a, "offsets"_a, "owners"_a,
+                    "grow"_a, "discs"_a,
+                    "Movers from trajectory pieces (mover, t0, t1, ox, oy, vx, vy), convex CCW polygons "
+                    "(concatenated, offsets, owner per polygon) grown by `grow`, and discs (mover, x, y, r).")
+        .def_prop_ro("count", &detour::Movers::count)
+        .def_prop_ro("part_count", &detour::Movers::part_count)
+        .def(
+            "standing",
+            [](const detour::Movers& mv, double x, double y, double t_from) {
+                std::vector<detour::Movers::Interval> raw;
+                mv.standing({x, y}, t_from, raw);
+                std::vector<double> flat;
+                for (const auto& r : raw) flat.insert(flat.end(), {r.lo, r.hi, static_cast<double>(r.mover)});
+                size_t n = raw.size();
+                return owned(std::move(flat), {n, 3});
+            },
+            "x"_a, "y"_a, "t_from"_a, "Open intervals (lo, hi, mover) when standing at (x, y) is forbidden.")
+        .def(
+            "safe",
+            [](const detour::Movers& mv, double x, double y, double t_from) {
+                std::vector<double> flat;
+                for (const auto& r : detour::standing_safe(mv, {x, y}, t_from))
+                    flat.insert(flat.end(), {r.lo, r.hi, static_cast<double>(r.blame)});
+                size_t n = flat.size() / 3;
+                return owned(std::move(flat), {n, 3});
+            },
+            "x"_a, "y"_a, "t_from"_a, "Closed safe intervals (lo, hi, blame) of standing at (x, y).")
+        .def(
+            "departures",
+            [](const detour::Movers& mv, double ax, double ay, double bx, double by, double speed, double t_from) {
+                detour::LegRegions leg = mv.leg_regions({ax, ay}, {bx, by}, t_from);
+                double length = detour::norm(V2{bx - ax, by - ay});
+                std::vector<detour::Window> w;
+                for (const auto& r : leg.regions) {
+                    double lo, hi;
+                    if (leg.departures(r, 0.0, length, speed, lo, hi)) w.push_back({lo, hi, r.mover});
+                }
+                std::vector<double> flat;
+                for (const auto& x : detour::merge_windows(std::move(w)))
+                    flat.insert(flat.end(), {x.lo, x.hi, static_cast<double>(x.mover)});
+                size_t n = flat.size() / 3;
+                return owned(std::move(flat), {n, 3});
+            },
+            "ax"_a, "ay"_a, "bx"_a, "by"_a, "speed"_a, "t_from"_a,
+            "Merged open windows (lo, hi, mover) of departure times from a that meet a mover on the way "
+            "to b at `speed`.")
+        .def(
+            "regions",
+            [](const detour::Movers& mv, double ax, double ay, double bx, double by, double t_from) {
+                detour::LegRegions leg = mv.leg_regions({ax, ay}, {bx, by}, t_from);
+                std::vector<double> flat;
+                for (const auto& r : leg.regions) {
+                    double lo = 0, hi = 0;
+                    leg.time_span(r, lo, hi);
+                    flat.insert(flat.end(), {static_cast<double>(r.mover), static_cast<double>(r.kind), leg.s_min(r), lo, hi});
+                }
+                size_t n = leg.regions.size();
+                return owned(std::move(flat), {n, 5});
+            },
+            "ax"_a, "ay"_a, "bx"_a, "by"_a, "t_from"_a,
+            "The leg's regions as rows (mover, kind 0 polygon / 1 band / 2 ellipse, smallest arc length, "
+            "first time, last time).")
+        .def(
+            "offset_at", [](const detour::Movers& mv, int32_t i, double t) {
+                if (i < 0 || i >= mv.count()) throw std::invalid_argument("mover out of range");
+                V2 o = mv.offset_at(i, t);
+                return nb::make_tuple(o.x, o.y);
+            },
+            "i"_a, "t"_a)
+        .def(
+            "tune_velocity",
+            [](const detour::Movers& mv, const Points& polyline, double speed, double tol, double seconds) {
+                std::vector<V2> path = as_points(polyline);
+                if (path.empty()) throw std::invalid_argument("an empty path");
+                if (!(speed > 0)) throw std::invalid_argument("speed must be positive");
+                detour::TuneResult r;
+                {
+                    nb::gil_scoped_release release;
+                    detour::Deadline deadline(seconds);
+                    r = detour::tune_velocity(path, mv, speed, tol, deadline);
+                }
+                if (r.status == detour::TuneResult::expired) throw KernelTimeout("velocity tuning ran out of time");
+                return nb::make_tuple(static_cast<int>(r.status), rows_array(r.rows), waits_array(r.waits),
+                                      nb::make_tuple(r.blocked_at.x, r.blocked_at.y), r.blocked_by, r.start_never_free);
+            },
+            "polyline"_a, "speed"_a, "tol"_a, "seconds"_a,
+            "(status 0 found / 1 blocked, rows (m, 3), waits (k, 5), blocked point, blocking mover, start "
+            "never free).")
+        .def(
+            "timeline_conflict",
+            [](const detour::Movers& mv, const Rows3& rows) {
+                std::vector<detour::Row> rs = as_rows(rows);
+                std::pair<int32_t, double> r;
+                {
+                    nb::gil_scoped_release release;
+                    r = detour::timeline_conflict(rs, mv);
+                }
+                return r;
+            },
+            "rows"_a, "(mover, time) of the first entry of timed rows into a moving envelope; mover -1: none.")
+        .def(
+            "side_step_points",
+            [](const detour::Movers& mv, const Points& path, double margin) {
+                std::vector<V2> pts = detour::side_step_points(as_points(path), mv, margin);
+                std::vector<double> flat;
+                for (V2 p : pts) flat.insert(flat.end(), {p.x, p.y});
+                size_t n = pts.size();
+                return owned(std::move(flat), {n, 2});
+            },
+            "path"_a, "margin"_a, "Where a robot can step aside from the movers that meet `path`.");
 }

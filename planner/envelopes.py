@@ -31,7 +31,7 @@ centre out of the envelope are safe):
     concave polygon's is the region that its raw offset curve (fans at convex vertices; ``v + s
     n_in, v, v + s n_out`` at reflex ones) winds around a positive number of times (Chen and
     McMains 2005), which one GEOS ``buffer(0)`` computes; it equals the union of the pieces above
-    (:func:`exact_envelope_parts` returns them, and the tests compare the two).
+    (the moving obstacles' exact envelopes are kept as those pieces, analytically, in the kernel).
 
 Path-length bound
 -----------------
@@ -63,8 +63,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .geometry import Array, as_points, cross, ensure_ccw, ragged_neighbours
-from .model import Circle, Polygon, Shape
+from .geometry import Array, as_points, cross, ragged_neighbours
+from .model import Circle, Shape
 
 __all__ = [
     "DELTA_MAX",
@@ -74,7 +74,6 @@ __all__ = [
     "box_envelope",
     "box_envelope_parts",
     "exact_envelope",
-    "exact_envelope_parts",
     "envelope_geometry",
     "envelope_polygons",
     "circle_steps",
@@ -233,44 +232,6 @@ def exact_envelope(shape: Shape, safety: float) -> Any:
     pts, ring_of, concave = _shape_rings([shape], safety, "exact")
     poly = _polygons(pts, ring_of)
     return _resolve(poly) if concave[0] else poly[0]
-
-
-def _edge_pieces(v: Array, safety: float) -> list[Array]:
-    """Edge rectangles (half-width ``s``) and convex-vertex fans of one CCW polygon."""
-    ring_of = np.zeros(len(v), dtype=np.int64)
-    a1, turn, n = _turns(v, ring_of)
-    q = np.roll(v, -1, axis=0)
-    pieces = [
-        np.array([p - safety * m, b - safety * m, b + safety * m, p + safety * m])
-        for p, b, m in zip(v, q, n, strict=True)
-    ]
-    for i in np.flatnonzero(turn > 0.0):
-        k = int(_steps(turn[i : i + 1])[0])
-        delta = float(turn[i]) / k
-        ang = a1[i] + (np.arange(k) + 0.5) * delta
-        arc = v[i] + safety / math.cos(delta / 2) * np.column_stack((np.cos(ang), np.sin(ang)))
-        a2 = a1[i] + turn[i]
-        ends = safety * np.array([[math.cos(a1[i]), math.sin(a1[i])], [math.cos(a2), math.sin(a2)]])
-        pieces.append(np.vstack((v[i], v[i] + ends[0], arc, v[i] + ends[1])))
-    return [ensure_ccw(p) for p in pieces]
-
-
-def exact_envelope_parts(shape: Shape, safety: float) -> list[Array]:
-    """Convex CCW polygons ``(m, 2)`` whose union is the exact envelope of one shape.
-
-    A circle or a convex polygon gives one convex polygon (its envelope ring). A concave polygon
-    gives the triangles of its constrained Delaunay triangulation, its edge rectangles and the fans
-    of its convex vertices (the set identity of the module docstring). Meant for moving obstacles,
-    whose envelopes translate and are tested piece by piece.
-    """
-    pts, _, concave = _shape_rings([shape], safety, "exact")
-    if not concave[0]:
-        return [as_points(pts)]
-    assert isinstance(shape, Polygon)
-    v = shape.vertices
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(v)))
-    parts = [ensure_ccw(shapely.get_coordinates(t)[:-1]) for t in tris]
-    return parts + _edge_pieces(v, safety)
 
 
 # --- the static union -------------------------------------------------------------------------------

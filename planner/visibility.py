@@ -56,9 +56,11 @@ import numpy as np
 from . import _kernel
 from .budget import Budget
 from .envelopes import ENVELOPE_KINDS, box_envelope
-from .errors import BudgetExceeded, InvalidEnvironment, NoPath
+from .errors import BudgetExceeded, InvalidEnvironment, NoPath, SearchCapReached
 from .geometry import TOUCH_TOL, Array, as_points, tolerance
-from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Workspace
+from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
+from .movers import MovingSet, movers_of
+from .timing import waits_of
 
 __all__ = [
     "ARC_STEP",
@@ -212,24 +214,87 @@ class StaticMap:
         thr = min(self._threshold(pa[0]), self._threshold(pb[0]))
         return bool(self._kernel.segments_free(pa - self._origin, pb - self._origin, thr)[0])
 
-    def visible_from(self, point: Array | Sequence[float]) -> Array:
-        """Indices of the :attr:`vertices` visible from ``point`` along segments tangent there
-        (the only ones a shortest path from ``point`` goes to first)."""
-        p = np.asarray(point, dtype=np.float64).reshape(2)
-        d = self.vertices - p
-        cand = np.flatnonzero(self._tangent(np.arange(len(self.vertices)), d))
-        return cand[self._free_from(p, self.vertices[cand])]
+    # --- the timing layer's view -----------------------------------------------------------
 
-    def neighbours(self, u: int, sigma: int | None = None) -> Array:
-        """Indices of the :attr:`vertices` joined to vertex ``u`` by a free segment tangent at both
-        ends. ``sigma`` (the wrap direction) is accepted for the timing layer and not used: both
-        directions are returned."""
-        p = self.vertices[u]
-        d = self.vertices - p
-        idx = np.arange(len(self.vertices))
-        ok = self._tangent(idx, d) & self._tangent(np.full_like(idx, u), d) & (idx != u)
-        cand = np.flatnonzero(ok)
-        return cand[self._free_from(p, self.vertices[cand])]
+    def movers(self, obstacles: Sequence[Obstacle], envelope: str) -> MovingSet:
+        """The moving ``obstacles`` as kernel movers in the map's frame, for envelope ``envelope``."""
+        return movers_of(obstacles, self.safety, envelope, origin=self._origin)
+
+    def to_map(self, points: Array) -> Array:
+        """``(n, 2)`` points in the map's frame (what the kernel's timing calls take)."""
+        return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2) - self._origin)
+
+    def from_map_rows(self, rows: Array) -> Array:
+        """Timed rows ``(m, 3)`` from the map's frame back to the caller's (read-only)."""
+        out = np.array(rows, dtype=np.float64).reshape(-1, 3)
+        out[:, :2] += self._origin
+        out.setflags(write=False)
+        return out
+
+    def from_map_waits(self, waits: tuple[Wait, ...]) -> tuple[Wait, ...]:
+        """Waits from the map's frame back to the caller's."""
+        ox, oy = float(self._origin[0]), float(self._origin[1])
+        return tuple(
+            Wait((w.position[0] + ox, w.position[1] + oy), w.t_start, w.duration, w.obstacle_id)
+            for w in waits
+        )
+
+    def timed_search(
+        self,
+        movers: MovingSet,
+        start: Sequence[float],
+        goal: Sequence[float],
+        path: Array,
+        speed: float,
+        *,
+        upper: float,
+        max_expansions: int,
+        budget: Budget | None,
+    ) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
+        """The kernel's safe-interval search from ``start`` to ``goal`` (:mod:`planner.sipp`).
+
+        ``movers`` from :meth:`movers`; ``path`` the static shortest path (in the caller's frame)
+        whose regions place the side-step points.
+        """
+        pts, ein, eout = self._standing_points()
+        local = pts - self._origin
+        a = np.asarray(start, dtype=np.float64) - self._origin
+        b = np.asarray(goal, dtype=np.float64) - self._origin
+        extra = movers.kernel.side_step_points(self.to_map(path), 10 * self.tol)  # type: ignore[attr-defined]
+        try:
+            status, rows, waits, expansions, vertices, chains = self._kernel.timed_search(
+                movers.kernel,
+                np.ascontiguousarray(local),
+                ein,
+                eout,
+                float(a[0]),
+                float(a[1]),
+                float(b[0]),
+                float(b[1]),
+                extra,
+                float(speed),
+                float(self.tol),
+                float(upper),
+                int(max_expansions),
+                _seconds(budget),
+            )
+        except _kernel.KernelTimeout:
+            raise _timeout(budget) from None
+        stats = {"expansions": int(expansions), "graph_vertices": int(vertices), "chains": int(chains)}
+        if status == 4:
+            raise NoPath("the start is inside a moving obstacle's envelope at time 0")
+        if status == 3:
+            raise SearchCapReached(
+                f"the safe-interval search stopped after {max_expansions} expansions over "
+                f"{int(vertices)} graph vertices without reaching the goal; a plan may exist"
+            )
+        if status != 0:
+            raise NoPath("no timed path over the visibility graph avoids the moving obstacles")
+        out = self.from_map_rows(rows).copy()
+        out[0, :2] = start  # exactly the given points, whatever the translation rounded
+        out[-1, :2] = goal
+        out.setflags(write=False)
+        return out, self.from_map_waits(waits_of(waits, movers)), stats
 
     # --- helpers ------------------------------------------------------------------------------
 
@@ -239,24 +304,6 @@ class StaticMap:
             return need
         q = p - self._origin
         return min(need, float(self._kernel.clearance(float(q[0]), float(q[1]), self.safety)) - self.tol)
-
-    def _free_from(self, p: Array, targets: Array) -> Array:
-        if len(targets) == 0:
-            return np.zeros(0, dtype=bool)
-        a = np.broadcast_to(p - self._origin, targets.shape)
-        return self._kernel.segments_free(
-            np.ascontiguousarray(a), targets - self._origin, self._threshold(p)
-        ).astype(bool)
-
-    def _tangent(self, idx: Array, d: Array) -> Array:
-        """Is the line along ``d`` through vertex ``idx`` tangent there (both sides of the vertex's
-        polygon on one side of it, within tol)?"""
-        tl = self.tol * np.hypot(d[:, 0], d[:, 1])
-        _, ein_all, eout_all = self._standing_points()
-        ein, eout = ein_all[idx], eout_all[idx]
-        c1 = ein[:, 0] * d[:, 1] - ein[:, 1] * d[:, 0]
-        c2 = d[:, 0] * eout[:, 1] - d[:, 1] * eout[:, 0]
-        return np.asarray((((c1 >= -tl) & (c2 >= -tl)) | ((c1 <= tl) & (c2 <= tl))) & (tl > 0))
 
 
 def _frozen(a: Array) -> Array:

@@ -37,22 +37,42 @@ it) — the plan must still be valid:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from .budget import Budget
 from .direction import BoxMap, alternatives_of, negotiate, prepare_boxes
+from .envelopes import box_envelope
 from .errors import NoPath
 from .geometry import Array, convex_hull, tolerance
 from .model import Environment, Obstacle, Plan, Wait
 from .motion import Trajectory
-from .regions import MovingEnvelope, moving_envelopes
+from .movers import moving_envelopes
 from .timing import timed_waypoints, timeline_conflict, tune_velocity
 
 __all__ = ["paper_timeline", "plan_partially_dynamic", "relevant_wait"]
 
 MAX_REPAIRS = 8
 """Detours and side-steps tried before giving up (see module docstring)."""
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class MovingBox:
+    """A moving obstacle as the paper sees it: its amplified box at time 0 and its trajectory."""
+
+    obstacle_id: str
+    box: Array
+    trajectory: Trajectory
+
+
+def moving_boxes(env: Environment) -> list[MovingBox]:
+    """The paper's boxes of ``env``'s moving obstacles."""
+    out = []
+    for o in env.moving_obstacles:
+        assert o.trajectory is not None
+        out.append(MovingBox(o.id, box_envelope(o.shape, env.robot.safety), o.trajectory))
+    return out
 
 
 def _line_intersection(p: Array, r: Array, q: Array, s: Array) -> tuple[float, float] | None:
@@ -116,7 +136,7 @@ def _polygon_entry(a: Array, b: Array, poly: Array, margin: float) -> float | No
 
 
 def relevant_wait(
-    s: Array, t: Array, t_s: float, mv: MovingEnvelope, speed: float, tol: float
+    s: Array, t: Array, t_s: float, mv: MovingBox, speed: float, tol: float
 ) -> tuple[Array, float, float] | None:
     """The paper's steps 1–8 for one moving obstacle on the robot's line ``s -> t`` left at ``t_s``.
 
@@ -127,7 +147,7 @@ def relevant_wait(
         of the imaginary intersection, and the time the relevant vertex crosses the robot's line.
     """
     r = t - s
-    box0 = mv.parts[0]
+    box0 = mv.box
     ref0 = box0.mean(axis=0)  # the box envelope's centre moves like the obstacle
     traj = mv.trajectory
     best: tuple[Array, float, float] | None = None
@@ -177,7 +197,7 @@ def relevant_wait(
 
 
 def paper_timeline(
-    path: Array, movers: Sequence[MovingEnvelope], speed: float, tol: float, budget: Budget
+    path: Array, movers: Sequence[MovingBox], speed: float, tol: float, budget: Budget
 ) -> tuple[Array, tuple[Wait, ...]]:
     """Time ``path`` by the paper's waiting concept alone (no exactness guarantee; see module)."""
     rows: list[tuple[float, float, float]] = [(float(path[0][0]), float(path[0][1]), 0.0)]
@@ -212,7 +232,7 @@ def paper_timeline(
     return np.array(rows), tuple(waits)
 
 
-def _evade_points(p: Array, mv: MovingEnvelope, m: BoxMap, env: Environment) -> list[Array]:
+def _evade_points(p: Array, mv: MovingBox, m: BoxMap, env: Environment) -> list[Array]:
     """Points beside ``p``, just outside the band ``mv`` sweeps along its first two moving pieces."""
     pieces = [pc for pc in mv.trajectory.pieces(0.0) if np.any(pc.velocity != 0)]
     out = []
@@ -220,7 +240,7 @@ def _evade_points(p: Array, mv: MovingEnvelope, m: BoxMap, env: Environment) -> 
     for pc in pieces[:2]:
         w = pc.velocity / float(np.hypot(*pc.velocity))
         n = np.array([-w[1], w[0]])
-        proj = np.vstack(mv.parts) @ n + float(pc.offset @ n)
+        proj = mv.box @ n + float(pc.offset @ n)
         lo, hi = float(proj.min()), float(proj.max())
         here = float(p @ n)
         for step in sorted((hi - here + margin, lo - here - margin), key=abs):
@@ -241,6 +261,7 @@ def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap)
     speed = env.robot.speed
     start = np.asarray(env.start, dtype=np.float64)
     goal = np.asarray(env.goal, dtype=np.float64)
+    boxes = moving_boxes(env)
     movers = moving_envelopes(env, "box")
     parked: list[Obstacle] = []
     prefix: list[Array] = [start]
@@ -264,7 +285,7 @@ def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap)
         if not movers:
             wps = timed_waypoints(paths[0], speed)
             return _plan(env, wps, (), first_alternatives, stats)
-        wps, waits = paper_timeline(paths[0], movers, speed, tol, budget)
+        wps, waits = paper_timeline(paths[0], boxes, speed, tol, budget)
         if timeline_conflict(wps, movers) is None:
             stats["paper_timing"] = 1
             return _plan(env, wps, waits, first_alternatives, stats)
@@ -278,7 +299,7 @@ def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap)
             return _plan(env, wps, waits, first_alternatives, stats)
         stats["repairs"] += 1
         assert blocked is not None
-        mv = next((x for x in movers if x.obstacle_id == blocked.obstacle_id), None)
+        mv = next((x for x in boxes if x.obstacle_id == blocked.obstacle_id), None)
         if mv is None:
             break
         obstacle = next(o for o in env.moving_obstacles if o.id == mv.obstacle_id)

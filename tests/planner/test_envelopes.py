@@ -19,7 +19,6 @@ from planner.envelopes import (
     envelope_geometry,
     envelope_polygons,
     exact_envelope,
-    exact_envelope_parts,
 )
 from planner.geometry import signed_area
 from planner.model import Circle, Polygon, Shape, polygon, rectangle
@@ -76,20 +75,6 @@ def test_exact_envelope_boundary_lies_between_s_and_the_overshoot_bound(shape: S
     assert d.max() <= ((r + s) * OVERSHOOT - r) * (1 + 1e-9)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(shape=shapes(), s=S)
-def test_convex_parts_union_is_the_exact_envelope(shape: Shape, s: float) -> None:
-    parts = exact_envelope_parts(shape, s)
-    for p in parts:
-        assert signed_area(p) > 0  # counter-clockwise
-        assert shapely.Polygon(p).convex_hull.area == pytest.approx(
-            shapely.Polygon(p).area, rel=1e-9, abs=1e-12
-        )
-    union = shapely.union_all([shapely.Polygon(p) for p in parts])
-    env = exact_envelope(shape, s)
-    assert union.symmetric_difference(env).area <= 1e-9 * env.area
-
-
 def test_box_parts_are_the_box() -> None:
     shape = rectangle((1, 2), (3, 5))
     (box,) = box_envelope_parts(shape, 0.5)
@@ -108,7 +93,7 @@ def test_straight_edges_are_offset_by_exactly_s() -> None:
 
 def test_a_circle_becomes_a_circumscribed_regular_polygon() -> None:
     circle = Circle(np.array([1.0, 2.0]), 0.7)
-    (ring,) = exact_envelope_parts(circle, 0.3)
+    ring = np.asarray(exact_envelope(circle, 0.3).exterior.coords)[:-1]
     k = len(ring)
     assert k == math.ceil(2 * math.pi / DELTA_MAX)
     r = np.hypot(*(ring - circle.center).T)

@@ -2,8 +2,8 @@
 refinement step inside :func:`planner.plan`.
 
 Inputs are built with public functions only: :func:`planner.prepare` for the static map,
-:func:`planner.regions.moving_envelopes` for the movers. Every timed path it returns goes through
-the independent verifier.
+:meth:`planner.visibility.StaticMap.movers` for the movers (in the map's frame). Every timed path
+it returns goes through the independent verifier.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import pytest
 
 import planner
 from planner.geometry import tolerance
-from planner.regions import moving_envelopes
-from planner.sipp import MAX_EXPANSIONS, safe_interval_search, side_step_points
+from planner.movers import moving_envelopes
+from planner.sipp import MAX_EXPANSIONS, safe_interval_search
 from planner.timing import tune_velocity
 from planner.verify import verify
 from tests.scenarios import load_environment
@@ -30,12 +30,9 @@ def search(
 ) -> tuple[np.ndarray, tuple[planner.Wait, ...], dict[str, int]]:
     """The search as :func:`planner.sipp.plan_timed` calls it, side-step points included."""
     static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
-    movers = moving_envelopes(env, ENVELOPE)
-    tol = tolerance(env.extent)
-    path = static_path(env)
-    extra = side_step_points(path, movers, 10 * tol)
+    movers = static_map.movers(env.moving_obstacles, ENVELOPE)
     return safe_interval_search(
-        env, static_map, movers, extra, budget or planner.Budget(30.0), tol, upper=upper
+        env, static_map, movers, static_path(env), budget or planner.Budget(30.0), upper=upper
     )
 
 
@@ -116,10 +113,10 @@ def test_a_start_inside_a_moving_envelope_at_time_zero_has_no_path() -> None:
     env = load_environment("edge-head-on")
     static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
     inside = dataclasses.replace(env, start=(17.5, 3.0), goal=(1.0, 3.0))  # the mover's centre at t=0
-    movers = moving_envelopes(inside, ENVELOPE)
+    movers = static_map.movers(inside.moving_obstacles, ENVELOPE)
     with pytest.raises(planner.NoPath, match="at time 0"):
         safe_interval_search(
-            inside, static_map, movers, np.zeros((0, 2)), planner.Budget(30.0), tolerance(env.extent)
+            inside, static_map, movers, np.array([inside.start, inside.goal]), planner.Budget(30.0)
         )
 
 

@@ -1,6 +1,14 @@
-"""Forbidden regions in the (arc length, time) plane and earliest stop-and-go timing."""
+"""Forbidden regions in the (arc length, time) plane and earliest stop-and-go timing, in the kernel.
+
+The kernel's closed-form answers are checked against an exact oracle that shares nothing with it:
+on every linear piece of a trajectory the robot's position relative to the obstacle moves along a
+straight segment, so the smallest clearance of a hop is the distance from that segment to the true
+shape at its time-0 placement (shapely, or the centre distance for a disc).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -8,50 +16,108 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner import Circle, Environment, Obstacle, Robot, Trajectory, rectangle
-from planner.geometry import as_points, clip_convex
-from planner.regions import _part_regions, half_planes, leg_regions, moving_envelopes
+from planner import Circle, Environment, Obstacle, Polygon, Robot, Trajectory, rectangle
+from planner.geometry import as_points, point_segment_distance
+from planner.model import Shape
+from planner.movers import moving_envelopes
 from planner.timing import safe_intervals, standing_intervals, tune_velocity
 
-PART = np.array([[3.0, -0.5], [5.0, -0.5], [5.0, 0.5], [3.0, 0.5]])
-finite = st.floats(-3, 3, allow_nan=False)
+coord = st.floats(-4, 4, allow_nan=False)
 
 
-def _clipped_by_half_planes(a, u, length, off, w, ta, tb):  # type: ignore[no-untyped-def]
-    normals, c = half_planes(PART)
-    poly = np.array([[0.0, ta], [length, ta], [length, tb], [0.0, tb]])
-    nu, nw = normals @ u, normals @ w
-    rhs = c - normals @ (a - off) - nw * ta
-    for k in range(len(c)):
-        poly = clip_convex(poly, np.array([nu[k], -nw[k]]), rhs[k])
-        if len(poly) < 3:
-            return 0.0
-    return shapely.Polygon(poly).area
+def _distance_to_segment(shape: Shape, p: np.ndarray, q: np.ndarray) -> float:
+    """Exact distance from segment ``p q`` to ``shape`` (0 when it enters the shape)."""
+    if isinstance(shape, Circle):
+        return max(0.0, float(point_segment_distance(shape.center, p, q)) - shape.radius)
+    geom = shapely.Polygon(shape.vertices)
+    line = shapely.LineString([p, q]) if np.any(p != q) else shapely.Point(p)
+    return float(geom.distance(line))
 
 
-@settings(max_examples=200, deadline=None)
-@given(
-    wx=finite,
-    wy=finite,
-    ox=finite,
-    oy=finite,
-    angle=st.floats(0, 6.28),
-    ta=st.floats(0, 5),
-    dt=st.floats(0.5, 10),
-)
-def test_moving_region_is_the_preimage_of_the_envelope(wx, wy, ox, oy, angle, ta, dt) -> None:  # type: ignore[no-untyped-def]
-    a = np.zeros(2)
-    u = np.array([np.cos(angle), np.sin(angle)])
-    w, off = np.array([wx, wy]), np.array([ox, oy])
-    normals, c = half_planes(PART)
-    got = list(_part_regions("x", PART, normals, c, a, u, 10.0, off, w, ta, ta + dt))
-    if not got:
-        area = 0.0
-    elif got[0].poly is None:  # the obstacle stands still: a band
-        area = (got[0].s_hi - got[0].s_lo) * (got[0].t_hi - got[0].t_lo)
+def _hop_clearance(
+    shape: Shape, traj: Trajectory, a: np.ndarray, u: np.ndarray, length: float, speed: float, tau: float
+) -> float:
+    """Smallest distance between the robot's centre and the shape while it drives the leg from
+    ``a`` along ``u`` at ``speed``, leaving at ``tau``."""
+    t_end = tau + length / speed
+    best = math.inf
+    for pc in traj.pieces(tau, t_end):
+        ends = []
+        for t in (pc.t_start, pc.t_end):
+            robot = a + u * speed * (t - tau)
+            ends.append(robot - (pc.offset + pc.velocity * (t - pc.t_start)))
+        best = min(best, _distance_to_segment(shape, ends[0], ends[1]))
+    return best
+
+
+@st.composite
+def movers(draw: st.DrawFn) -> Obstacle:
+    c = np.array([draw(coord), draw(coord)])
+    kind = draw(st.sampled_from(["circle", "box", "concave"]))
+    if kind == "circle":
+        shape: Shape = Circle(c, draw(st.floats(0.1, 1.5)))
+    elif kind == "box":
+        w, h, ang = draw(st.floats(0.2, 2)), draw(st.floats(0.2, 2)), draw(st.floats(0, 3.14))
+        corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2
+        rot = np.array([[math.cos(ang), -math.sin(ang)], [math.sin(ang), math.cos(ang)]])
+        shape = Polygon(as_points(corners @ rot.T + c))
+    else:  # an L
+        shape = Polygon(as_points(np.array([[0, 0], [2, 0], [2, 0.6], [0.6, 0.6], [0.6, 2], [0, 2]]) + c))
+    knots = draw(st.lists(st.tuples(coord, coord), min_size=1, max_size=3))
+    if draw(st.booleans()):
+        traj = Trajectory.from_path(shape.centroid, np.array(knots) + 0.0, draw(st.floats(0.2, 2)))
     else:
-        area = shapely.Polygon(got[0].poly).area
-    assert area == pytest.approx(_clipped_by_half_planes(a, u, 10.0, off, w, ta, ta + dt), abs=1e-9)
+        traj = Trajectory.from_velocity((draw(st.floats(-1, 1)), draw(st.floats(-1, 1))), None)
+    return Obstacle("m", shape, traj)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    obstacle=movers(),
+    safety=st.floats(0.05, 0.6),
+    a=st.tuples(coord, coord),
+    b=st.tuples(coord, coord),
+    speed=st.floats(0.3, 2.0),
+    taus=st.lists(st.floats(0, 12), min_size=10, max_size=10),
+)
+def test_departure_windows_are_exactly_the_departures_that_come_too_close(  # type: ignore[no-untyped-def]
+    obstacle, safety, a, b, speed, taus
+) -> None:
+    a, b = np.array(a), np.array(b)
+    length = float(np.hypot(*(b - a)))
+    if length < 1e-3:
+        return
+    u = (b - a) / length
+    env = Environment(Robot(safety, 0.0, speed), tuple(a), tuple(b), (obstacle,))
+    windows = moving_envelopes(env, "exact").kernel.departures(*a, *b, speed, 0.0)
+    assert obstacle.trajectory is not None
+    for tau in taus:
+        clearance = _hop_clearance(obstacle.shape, obstacle.trajectory, a, u, length, speed, tau)
+        if abs(clearance - safety) < 1e-7:
+            continue  # touching: either answer is right
+        inside = any(lo < tau < hi for lo, hi, _ in windows)
+        assert inside == (clearance < safety), (tau, clearance, windows)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    obstacle=movers(),
+    safety=st.floats(0.05, 0.6),
+    p=st.tuples(coord, coord),
+    ts=st.lists(st.floats(0, 12), min_size=10, max_size=10),
+)
+def test_standing_is_forbidden_exactly_while_the_obstacle_is_too_close(obstacle, safety, p, ts) -> None:  # type: ignore[no-untyped-def]
+    p = np.array(p)
+    env = Environment(Robot(safety, 0.0, 1.0), tuple(p), tuple(p + 1), (obstacle,))
+    movers_ = moving_envelopes(env, "exact")
+    forbidden = standing_intervals(p, movers_)
+    assert obstacle.trajectory is not None
+    for t in ts:
+        rel = p - obstacle.trajectory.offset_at(t)
+        clearance = _distance_to_segment(obstacle.shape, rel, rel)
+        if abs(clearance - safety) < 1e-7 or np.min(np.abs(obstacle.trajectory.times - t)) < 1e-9:
+            continue  # touching, or at a knot, where the open intervals of two pieces meet
+        assert any(lo < t < hi for lo, hi, _ in forbidden) == (clearance < safety)
 
 
 ROBOT = Robot(0.3, 0.2, 1.0)  # safety 0.5
@@ -64,13 +130,14 @@ CROSSER = Obstacle(
 
 def test_a_crossing_obstacle_forbids_a_square_of_the_s_t_plane() -> None:
     env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (CROSSER,))
-    (region,) = leg_regions(np.array([0.0, 0.0]), np.array([10.0, 0.0]), moving_envelopes(env, "box"))
-    assert region.s_min == pytest.approx(4.0)
-    assert region.s_max == pytest.approx(6.0)
-    assert region.standing(5.0) == pytest.approx((4.0, 6.0))
-    assert region.standing(4.0) is None  # touching the envelope is allowed
-    # Leaving s=0 at tau, the robot is at s = tau + t... it hits the square for tau in (-2, 2).
-    assert region.departures(0.0, 10.0, 1.0) == pytest.approx((-2.0, 2.0))
+    kernel = moving_envelopes(env, "box").kernel
+    ((mover, kind, s_min, t_lo, t_hi),) = kernel.regions(0.0, 0.0, 10.0, 0.0, 0.0)
+    assert (mover, kind) == (0, 0)  # a polygon region
+    assert (s_min, t_lo, t_hi) == (pytest.approx(4.0), pytest.approx(4.0), pytest.approx(6.0))
+    # Leaving s=0 at tau, the robot is at s = t - tau: it meets the square for tau in (-2, 2); the
+    # trajectory begins at 0, so the window starts there.
+    ((lo, hi, _),) = kernel.departures(0.0, 0.0, 10.0, 0.0, 1.0, 0.0)
+    assert (lo, hi) == (pytest.approx(-2.0), pytest.approx(2.0))
 
 
 def test_standing_where_the_obstacle_passes_is_forbidden_while_it_passes() -> None:
@@ -78,7 +145,7 @@ def test_standing_where_the_obstacle_passes_is_forbidden_while_it_passes() -> No
     movers = moving_envelopes(env, "box")
     ((lo, hi, oid),) = standing_intervals(np.array([5.0, 0.0]), movers)
     assert (lo, hi, oid) == (pytest.approx(4.0), pytest.approx(6.0), "crosser")
-    assert safe_intervals(standing_intervals(np.array([5.0, 0.0]), movers)) == [
+    assert safe_intervals(np.array([5.0, 0.0]), movers) == [
         (0.0, pytest.approx(4.0), None),
         (pytest.approx(6.0), np.inf, "crosser"),
     ]

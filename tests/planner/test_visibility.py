@@ -208,7 +208,7 @@ def test_a_prepared_map_answers_many_queries_like_fresh_ones() -> None:
         assert _length(m, a, b) == pytest.approx(_length(fresh, a, b), rel=1e-12)
 
 
-def test_the_map_exposes_vertices_visibility_and_neighbours() -> None:
+def test_the_map_offers_free_standing_points_around_its_corners() -> None:
     env = load_environment("paper-static")
     m = prepare(env.obstacles, env.robot, workspace=env.workspace)
     w = env.workspace
@@ -218,13 +218,8 @@ def test_the_map_exposes_vertices_visibility_and_neighbours() -> None:
         (m.vertices >= [w.min_x - m.tol, w.min_y - m.tol])
         & (m.vertices <= [w.max_x + m.tol, w.max_y + m.tol])
     )
-    seen = m.visible_from(env.start)
-    assert len(seen) > 0
-    assert all(m.segment_free(env.start, m.vertices[v]) for v in seen)
-    u = int(seen[0])
-    nbrs = m.neighbours(u)
-    assert len(nbrs) > 0
-    assert all(m.segment_free(m.vertices[u], m.vertices[v]) for v in nbrs)
+    assert all(m.point_free(v) for v in m.vertices)
+    assert any(m.segment_free(env.start, v) for v in m.vertices)
     assert m.point_free(env.start) and not m.point_free((5.0, 5.2))  # drum's centre
 
 

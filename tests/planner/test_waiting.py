@@ -9,9 +9,8 @@ import pytest
 import planner
 from planner import Circle, Environment, Obstacle, Robot, Trajectory, rectangle
 from planner.geometry import as_points
-from planner.regions import moving_envelopes
 from planner.verify import assert_valid
-from planner.waiting import relevant_wait
+from planner.waiting import moving_boxes, relevant_wait
 
 ROBOT = Robot(radius=0.3, clearance=0.2, speed=1.0)  # safety 0.5
 
@@ -38,7 +37,7 @@ def direction(env: Environment) -> planner.Plan:
 
 
 def test_figure_5_steps_1_to_8_waiting_position_and_time() -> None:
-    (mv,) = moving_envelopes(FIGURE_5, "box")
+    (mv,) = moving_boxes(FIGURE_5)
     got = relevant_wait(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 0.0, mv, 1.0, 1e-9)
     assert got is not None
     position, t_meet, t_clear = got
@@ -70,7 +69,7 @@ def test_an_irrelevant_moving_obstacle_is_discarded() -> None:
         Trajectory.from_path(np.array([5.0, -30.0]), np.array([[5.0, 20.0]]), 1.0),
     )
     env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (late,))
-    (mv,) = moving_envelopes(env, "box")
+    (mv,) = moving_boxes(env)
     assert relevant_wait(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 0.0, mv, 1.0, 1e-9) is None
     result = direction(env)
     assert result.waits == ()

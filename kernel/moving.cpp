@@ -1,0 +1,451 @@
+// Moving obstacles' envelopes and the regions they forbid on a leg (see moving.hpp).
+#include "moving.hpp"
+
+#include <algorithm>
+
+namespace detour {
+
+namespace {
+
+// Regions never reach beyond this time: a moving obstacle's window on a bounded leg is finite, so
+// this only guards the arithmetic against an overflowed bound.
+constexpr double kTimeCap = 1e12;
+
+// Obstacles crossing the leg slower than this (m/s, relative to their speed) are treated as moving
+// along it: the affine map (s, t) -> x is too ill-conditioned to invert.
+constexpr double kParallel = 1e-6;
+
+// Roots of |A + lambda B|^2 = r^2, lo <= hi; false when the line misses the circle.
+bool line_circle(V2 A, V2 B, double r, double& lo, double& hi) {
+    double bb = dot(B, B);
+    if (!(bb > 0)) return false;
+    double ab = dot(A, B);
+    double disc = ab * ab - bb * (dot(A, A) - r * r);
+    if (!(disc > 0)) return false;
+    double sq = std::sqrt(disc);
+    // Stable form: the root of larger magnitude first, the other from the product of roots.
+    double q = ab >= 0 ? -(ab + sq) : -(ab - sq);
+    double r1 = q / bb;
+    double r2 = q != 0 ? (dot(A, A) - r * r) / q : -r1;
+    lo = std::min(r1, r2), hi = std::max(r1, r2);
+    return true;
+}
+
+// Extremes of alpha s + beta t over the closure of an ellipse region clipped to s0 <= s <= s1.
+bool ellipse_extremes(const Region& r, double s0, double s1, double alpha, double beta, double& lo,
+                      double& hi) {
+    double S0 = std::max(0.0, s0), S1 = std::min(r.length, s1);
+    double T = std::min(r.t_hi, kTimeCap) - r.t_lo;
+    if (!(S1 >= S0) || !(T >= 0)) return false;
+    lo = kInf, hi = -kInf;
+    auto take = [&](double s, double tp) {
+        double v = alpha * s + beta * (r.t_lo + tp);
+        lo = std::min(lo, v), hi = std::max(hi, v);
+    };
+    // Tangent points: x = q0 + M (s, t') with M = [u | -w]; the linear function is c . (x - q0)
+    // plus a constant, extreme on the circle |x| = r at x = -+ r c / |c|.
+    double det = -cross(r.u, r.w);
+    V2 c{(alpha * -r.w.y + beta * -r.u.y) / det, (alpha * r.w.x + beta * r.u.x) / det};
+    double cn = norm(c);
+    if (cn > 0) {
+        for (double sign : {-1.0, 1.0}) {
+            V2 x = (sign * r.r / cn) * c;
+            V2 d = x - r.q0;
+            double s = (-r.w.y * d.x + r.w.x * d.y) / det;
+            double tp = (-r.u.y * d.x + r.u.x * d.y) / det;
+            if (s >= S0 && s <= S1 && tp >= 0 && tp <= T) take(s, tp);
+        }
+    }
+    // The box's sides inside the ellipse.
+    double a, b;
+    for (double tp : {0.0, T}) {  // t fixed: s = lambda
+        V2 A = r.q0 - tp * r.w;
+        if (line_circle(A, r.u, r.r, a, b)) {
+            a = std::max(a, S0), b = std::min(b, S1);
+            if (a <= b) take(a, tp), take(b, tp);
+        }
+    }
+    for (double s : {S0, S1}) {  // s fixed: t' = lambda
+        V2 A = r.q0 + s * r.u;
+        if (line_circle(A, -1.0 * r.w, r.r, a, b)) {
+            a = std::max(a, 0.0), b = std::min(b, T);
+            if (a <= b) take(s, a), take(s, b);
+        }
+    }
+    return lo <= hi;
+}
+
+}  // namespace
+
+void clip_convex(std::vector<V2>& poly, V2 n, double c, std::vector<V2>& out) {
+    out.clear();
+    size_t m = poly.size();
+    if (m == 0) return;
+    // A component far below the other is zero: regions may reach large t, where it would only
+    // add rounding.
+    double big = std::max(std::fabs(n.x), std::fabs(n.y));
+    if (std::fabs(n.x) < 1e-15 * big) n.x = 0;
+    if (std::fabs(n.y) < 1e-15 * big) n.y = 0;
+    auto value = [&](V2 p) { return (n.x != 0 ? n.x * p.x : 0.0) + (n.y != 0 ? n.y * p.y : 0.0) - c; };
+    for (size_t i = 0; i < m; ++i) {
+        V2 cur = poly[i], nxt = poly[(i + 1) % m];
+        double vc = value(cur), vn = value(nxt);
+        if (vc <= 0) out.push_back(cur);
+        if ((vc < 0 && vn > 0) || (vn < 0 && vc > 0)) {
+            double f = vc / (vc - vn);
+            out.push_back(cur + f * (nxt - cur));
+        }
+    }
+    poly.swap(out);
+}
+
+double LegRegions::s_min(const Region& r) const {
+    if (r.kind == Region::poly) {
+        double m = kInf;
+        for (int32_t k = r.begin; k < r.end; ++k) m = std::min(m, pool[k].x);
+        return m;
+    }
+    return r.s_lo;
+}
+
+bool LegRegions::standing(const Region& r, double s, double& lo, double& hi) const {
+    if (r.kind == Region::band) {
+        if (!(r.s_lo < s && s < r.s_hi)) return false;
+        lo = r.t_lo, hi = r.t_hi;
+        return true;
+    }
+    if (r.kind == Region::ellipse) {
+        if (!(0 < s && s < r.length)) return false;
+        double a, b;
+        if (!line_circle(r.q0 + s * r.u, -1.0 * r.w, r.r, a, b)) return false;
+        double T = std::min(r.t_hi, kTimeCap) - r.t_lo;
+        lo = r.t_lo + std::max(a, 0.0), hi = r.t_lo + std::min(b, T);
+        return hi > lo;
+    }
+    double smin = kInf, smax = -kInf;
+    for (int32_t k = r.begin; k < r.end; ++k) smin = std::min(smin, pool[k].x), smax = std::max(smax, pool[k].x);
+    if (!(smin < s && s < smax)) return false;
+    lo = kInf, hi = -kInf;
+    int32_t m = r.end - r.begin;
+    for (int32_t k = 0; k < m; ++k) {
+        V2 p = pool[r.begin + k], q = pool[r.begin + (k + 1) % m];
+        double ds = q.x - p.x;
+        if (ds == 0 || std::min(p.x, q.x) > s || std::max(p.x, q.x) < s) continue;
+        double t = p.y + (s - p.x) / ds * (q.y - p.y);
+        lo = std::min(lo, t), hi = std::max(hi, t);
+    }
+    return hi > lo;
+}
+
+bool LegRegions::departures(const Region& r, double s0, double s1, double speed, double& lo, double& hi) const {
+    if (r.kind == Region::band) {
+        double a = std::max(r.s_lo, s0), b = std::min(r.s_hi, s1);
+        if (!(b > a)) return false;
+        lo = r.t_lo - (b - s0) / speed, hi = r.t_hi - (a - s0) / speed;
+        return hi > lo;
+    }
+    if (r.kind == Region::ellipse) {
+        if (!ellipse_extremes(r, s0, s1, -1.0 / speed, 1.0, lo, hi)) return false;
+        lo += s0 / speed, hi += s0 / speed;
+        return hi > lo;
+    }
+    // t - (s - s0) / speed over the polygon clipped to s0 <= s <= s1.
+    std::vector<V2> p(pool.begin() + r.begin, pool.begin() + r.end), scratch;
+    double smin = kInf, smax = -kInf;
+    for (V2 q : p) smin = std::min(smin, q.x), smax = std::max(smax, q.x);
+    if (smax <= s0 || smin >= s1) return false;
+    if (smin < s0) clip_convex(p, {-1, 0}, -s0, scratch);
+    if (!p.empty() && smax > s1) clip_convex(p, {1, 0}, s1, scratch);
+    if (p.size() < 3) return false;
+    lo = kInf, hi = -kInf;
+    for (V2 q : p) {
+        double tau = q.y - (q.x - s0) / speed;
+        lo = std::min(lo, tau), hi = std::max(hi, tau);
+    }
+    return hi > lo;
+}
+
+bool LegRegions::time_span(const Region& r, double& lo, double& hi) const {
+    if (r.kind == Region::band) {
+        lo = r.t_lo, hi = r.t_hi;
+        return true;
+    }
+    if (r.kind == Region::ellipse) return ellipse_extremes(r, 0.0, r.length, 0.0, 1.0, lo, hi);
+    lo = kInf, hi = -kInf;
+    for (int32_t k = r.begin; k < r.end; ++k) lo = std::min(lo, pool[k].y), hi = std::max(hi, pool[k].y);
+    return lo <= hi;
+}
+
+Movers::Movers(int32_t count, std::vector<Piece> pieces, const std::vector<V2>& vertices,
+               const std::vector<int32_t>& offsets, const std::vector<int32_t>& poly_owner, double grow,
+               std::vector<DiscPart> discs)
+    : movers_(count), pieces_(std::move(pieces)), discs_(std::move(discs)) {
+    auto extend = [&](int32_t i, V2 lo, V2 hi) {
+        Mover& m = movers_[i];
+        m.lo = {std::min(m.lo.x, lo.x), std::min(m.lo.y, lo.y)};
+        m.hi = {std::max(m.hi.x, hi.x), std::max(m.hi.y, hi.y)};
+    };
+    for (size_t p = 0; p + 1 < offsets.size(); ++p) {
+        int32_t owner = poly_owner[p];
+        std::vector<V2> v(vertices.begin() + offsets[p], vertices.begin() + offsets[p + 1]);
+        size_t m = v.size();
+        double scale = 0;
+        for (V2 q : v) scale = std::max(scale, std::max(std::fabs(q.x), std::fabs(q.y)));
+        double tiny = 1e-12 * std::max(1.0, scale);
+        ConvexPart part;
+        part.mover = owner;
+        if (grow > 0) {
+            // The core 2m-gon: each corner's two neighbouring edges pushed out by `grow`; a disc
+            // of radius `grow` at each corner adds the rounded caps.
+            auto normal = [](V2 e) { return unit(V2{e.y, -e.x}); };
+            for (size_t k = 0; k < m; ++k) {
+                V2 prev = v[(k + m - 1) % m], here = v[k], next = v[(k + 1) % m];
+                V2 n1 = normal(here - prev), n2 = normal(next - here);
+                part.v.push_back(here + grow * n1);
+                if (norm(n1 - n2) > 1e-12) part.v.push_back(here + grow * n2);
+                discs_.push_back({owner, here, grow});
+            }
+        } else {
+            part.v = v;
+        }
+        // Half-planes of the edges that have a direction (repeated points have none).
+        std::vector<V2> kept;
+        for (size_t k = 0; k < part.v.size(); ++k) {
+            V2 a = part.v[k], b = part.v[(k + 1) % part.v.size()];
+            if (norm(b - a) <= tiny) continue;
+            V2 n{b.y - a.y, a.x - b.x};
+            part.n.push_back(n);
+            part.c.push_back(dot(n, a));
+            kept.push_back(a);
+        }
+        if (kept.size() < 3) continue;  // no area: forbids nothing
+        part.v = kept;
+        V2 lo{kInf, kInf}, hi{-kInf, -kInf};
+        for (V2 q : part.v) lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)}, hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
+        extend(owner, lo, hi);
+        movers_[owner].polys.push_back(static_cast<int32_t>(polys_.size()));
+        polys_.push_back(std::move(part));
+    }
+    for (size_t k = 0; k < discs_.size(); ++k) {
+        const DiscPart& d = discs_[k];
+        if (!(d.r > 0)) continue;
+        extend(d.mover, {d.c.x - d.r, d.c.y - d.r}, {d.c.x + d.r, d.c.y + d.r});
+        movers_[d.mover].discs.push_back(static_cast<int32_t>(k));
+    }
+    for (size_t k = 0; k < pieces_.size(); ++k) {
+        Mover& m = movers_[pieces_[k].mover];
+        m.pieces.push_back(static_cast<int32_t>(k));
+        m.knots.push_back(pieces_[k].t0);
+        if (std::isfinite(pieces_[k].t1)) m.knots.push_back(pieces_[k].t1);
+    }
+    for (Mover& m : movers_) {
+        std::sort(m.knots.begin(), m.knots.end());
+        m.knots.erase(std::unique(m.knots.begin(), m.knots.end()), m.knots.end());
+    }
+}
+
+V2 Movers::offset_at(int32_t i, double t) const {
+    const Mover& m = movers_[i];
+    if (m.pieces.empty()) return {0, 0};
+    const Piece& first = pieces_[m.pieces.front()];
+    if (t <= first.t0) return first.off;
+    for (int32_t k : m.pieces) {
+        const Piece& pc = pieces_[k];
+        if (t <= pc.t1) return pc.off + (t - pc.t0) * pc.vel;
+    }
+    const Piece& last = pieces_[m.pieces.back()];
+    return last.off + (last.t1 - last.t0) * last.vel;
+}
+
+bool Movers::window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const {
+    const Mover& m = movers_[pc.mover];
+    if (m.polys.empty() && m.discs.empty()) return false;
+    double start = std::max(pc.t0, t_from);
+    if (pc.t1 < start) return false;
+    V2 o = pc.off + (start - pc.t0) * pc.vel;
+    ta = start, tb = pc.t1;
+    const double lo[2] = {m.lo.x, m.lo.y}, hi[2] = {m.hi.x, m.hi.y};
+    const double blo[2] = {box_lo.x, box_lo.y}, bhi[2] = {box_hi.x, box_hi.y};
+    const double oo[2] = {o.x, o.y}, vv[2] = {pc.vel.x, pc.vel.y};
+    for (int k = 0; k < 2; ++k) {
+        double a = blo[k] - hi[k] - oo[k], b = bhi[k] - lo[k] - oo[k];  // need a <= v (t - start) <= b
+        if (vv[k] == 0) {
+            if (a > 0 || b < 0) return false;
+            continue;
+        }
+        double x = a / vv[k], y = b / vv[k];
+        ta = std::max(ta, start + std::min(x, y));
+        tb = std::min(tb, start + std::max(x, y));
+    }
+    bool moving = pc.vel.x != 0 || pc.vel.y != 0;
+    if (moving ? !(ta < tb) : !(ta <= tb)) return false;
+    off = pc.off + (ta - pc.t0) * pc.vel;
+    return true;
+}
+
+LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
+    LegRegions out;
+    V2 d = b - a;
+    double length = norm(d);
+    V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
+    V2 box_lo{std::min(a.x, b.x), std::min(a.y, b.y)}, box_hi{std::max(a.x, b.x), std::max(a.y, b.y)};
+    for (const Piece& pc : pieces_) {
+        double ta, tb;
+        V2 off;
+        if (!window(pc, box_lo, box_hi, t_from, ta, tb, off)) continue;
+        const Mover& m = movers_[pc.mover];
+        for (int32_t k : m.polys) polygon_regions(polys_[k], a, u, length, off, pc.vel, ta, tb, out);
+        for (int32_t k : m.discs) disc_regions(discs_[k], a, u, length, off, pc.vel, ta, tb, out);
+    }
+    return out;
+}
+
+void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,
+                             double tb, LegRegions& out) const {
+    V2 base = a - off;  // the robot at s = 0, t = ta, in the obstacle's time-0 frame
+    size_t m = part.n.size();
+    Region r;
+    r.mover = part.mover;
+    if (w.x == 0 && w.y == 0) {
+        // Standing still on [ta, tb]: an s-interval for the whole window.
+        double s_lo = 0, s_hi = length;
+        for (size_t k = 0; k < m; ++k) {
+            double nu = dot(part.n[k], u), rhs = part.c[k] - dot(part.n[k], base);
+            if (nu > 0) s_hi = std::min(s_hi, rhs / nu);
+            else if (nu < 0) s_lo = std::max(s_lo, rhs / nu);
+            else if (rhs <= 0) return;
+        }
+        if (!(s_hi > s_lo)) return;
+        r.kind = Region::band, r.s_lo = s_lo, r.s_hi = s_hi, r.t_lo = ta, r.t_hi = tb;
+        out.regions.push_back(r);
+        return;
+    }
+    tb = std::min(tb, kTimeCap);
+    std::vector<V2> poly, scratch;
+    double det = cross(w, u);  // the map (s, t) -> x is invertible when the obstacle crosses the leg
+    if (std::fabs(det) > 1e-6) {
+        // The preimage of the part under x = base + s u - (t - ta) w, clipped to the leg and window.
+        double smin = kInf, smax = -kInf, tmin = kInf, tmax = -kInf;
+        for (V2 q : part.v) {
+            V2 dd = q - base;
+            double s = (w.x * dd.y - w.y * dd.x) / det, t = ta + (u.x * dd.y - u.y * dd.x) / det;
+            poly.push_back({s, t});
+            smin = std::min(smin, s), smax = std::max(smax, s), tmin = std::min(tmin, t), tmax = std::max(tmax, t);
+        }
+        if (smax <= 0 || smin >= length || tmax <= ta || tmin >= tb) return;
+        if (det < 0) std::reverse(poly.begin(), poly.end());  // the map flips orientation
+        const V2 normals[4] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+        const double offs[4] = {0.0, length, -ta, tb};
+        for (int k = 0; k < 4; ++k) {
+            clip_convex(poly, normals[k], offs[k], scratch);
+            if (poly.size() < 3) return;
+        }
+    } else {
+        // Moving along the leg: n . (base + s u - w (t - ta)) < c, plane by plane.
+        poly = {{0, ta}, {length, ta}, {length, tb}, {0, tb}};
+        for (size_t k = 0; k < m; ++k) {
+            double nu = dot(part.n[k], u), nw = dot(part.n[k], w);
+            double rhs = part.c[k] - dot(part.n[k], base) - nw * ta;
+            clip_convex(poly, {nu, -nw}, rhs, scratch);
+            if (poly.size() < 3) return;
+        }
+    }
+    r.kind = Region::poly;
+    r.begin = static_cast<int32_t>(out.pool.size());
+    out.pool.insert(out.pool.end(), poly.begin(), poly.end());
+    r.end = static_cast<int32_t>(out.pool.size());
+    out.regions.push_back(r);
+}
+
+void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 off, V2 w, double ta, double tb,
+                          LegRegions& out) const {
+    // x = q0 + s u - w (t - ta): the robot relative to the disc's centre.
+    V2 q0 = a - disc.c - off;
+    double R = disc.r;
+    Region r;
+    r.mover = disc.mover;
+    double along = dot(q0, u), across = cross(u, q0);
+    if (w.x == 0 && w.y == 0) {
+        double h2 = R * R - across * across;
+        if (!(h2 > 0)) return;
+        double h = std::sqrt(h2);
+        double s_lo = std::max(0.0, -along - h), s_hi = std::min(length, -along + h);
+        if (!(s_hi > s_lo)) return;
+        r.kind = Region::band, r.s_lo = s_lo, r.s_hi = s_hi, r.t_lo = ta, r.t_hi = tb;
+        out.regions.push_back(r);
+        return;
+    }
+    tb = std::min(tb, kTimeCap);
+    double wn = cross(u, w), wu = dot(w, u);
+    if (std::fabs(wn) <= kParallel * norm(w)) {
+        // Along the leg: inside the disc only if |x . u| < sqrt(R^2 - (x . n)^2); taking the
+        // smallest |x . n| over the window gives a strip that holds the true region.
+        double T = tb - ta;
+        double n0 = across, n1 = across - wn * T;
+        double nmin = (n0 > 0) != (n1 > 0) ? 0.0 : std::min(std::fabs(n0), std::fabs(n1));
+        double h2 = R * R - nmin * nmin;
+        if (!(h2 > 0)) return;
+        double h = std::sqrt(h2);
+        // |s + along - wu (t - ta)| < h
+        std::vector<V2> poly{{0, ta}, {length, ta}, {length, tb}, {0, tb}}, scratch;
+        clip_convex(poly, {1, -wu}, h - along - wu * ta, scratch);
+        if (poly.size() >= 3) clip_convex(poly, {-1, wu}, h + along + wu * ta, scratch);
+        if (poly.size() < 3) return;
+        r.kind = Region::poly;
+        r.begin = static_cast<int32_t>(out.pool.size());
+        out.pool.insert(out.pool.end(), poly.begin(), poly.end());
+        r.end = static_cast<int32_t>(out.pool.size());
+        out.regions.push_back(r);
+        return;
+    }
+    r.kind = Region::ellipse;
+    r.q0 = q0, r.u = u, r.w = w, r.r = R, r.t_lo = ta, r.t_hi = tb, r.length = length;
+    double lo, hi;
+    if (!ellipse_extremes(r, 0.0, length, 1.0, 0.0, lo, hi) || !(hi > lo)) return;
+    r.s_lo = lo, r.s_hi = hi;
+    out.regions.push_back(r);
+}
+
+void Movers::standing(V2 p, double t_from, std::vector<Interval>& out) const {
+    for (const Piece& pc : pieces_) {
+        double ta, tb;
+        V2 off;
+        if (!window(pc, p, p, t_from, ta, tb, off)) continue;
+        const Mover& m = movers_[pc.mover];
+        V2 w = pc.vel;
+        for (int32_t k : m.polys) {
+            const ConvexPart& part = polys_[k];
+            // n . (p - off - w (t - ta)) < c  <=>  kk (t - ta) < rr  with  kk = -(n . w)
+            double lo = ta, hi = tb;
+            bool never = false;
+            for (size_t e = 0; e < part.n.size(); ++e) {
+                double kk = -dot(part.n[e], w), rr = part.c[e] - dot(part.n[e], p - off);
+                if (kk == 0) {
+                    if (rr <= 0) {
+                        never = true;
+                        break;
+                    }
+                    continue;
+                }
+                double bound = ta + rr / kk;
+                if (kk < 0) lo = std::max(lo, bound);
+                else hi = std::min(hi, bound);
+            }
+            if (!never && hi > lo) out.push_back({lo, hi, pc.mover});
+        }
+        for (int32_t k : m.discs) {
+            const DiscPart& dsc = discs_[k];
+            V2 d = p - dsc.c - off;  // |d - w t'|^2 < r^2
+            if (w.x == 0 && w.y == 0) {
+                if (dot(d, d) < dsc.r * dsc.r) out.push_back({ta, tb, pc.mover});
+                continue;
+            }
+            double a, b;
+            if (!line_circle(d, -1.0 * w, dsc.r, a, b)) continue;
+            double lo = ta + std::max(a, 0.0), hi = std::min(tb, ta + b);
+            if (hi > lo) out.push_back({lo, hi, pc.mover});
+        }
+    }
+}
+
+}  // namespace detour

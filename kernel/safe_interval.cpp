@@ -1,0 +1,219 @@
+// The safe-interval search over the visibility graph (see safe_interval.hpp).
+#include "safe_interval.hpp"
+
+#include <algorithm>
+#include <queue>
+#include <tuple>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace detour {
+
+namespace {
+
+// Side-step points offered to each expansion: the nearest ones (offering all would build a chain
+// per side-step point at every expansion).
+constexpr size_t kExtraNeighbours = 12;
+
+uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
+
+class Graph {
+  public:
+    Graph(const StaticMap& map, const StandingPoints& standing, const Movers& movers, const TimedSearchInput& in)
+        : map_(map), standing_(standing), movers_(movers), tol_(in.tol) {
+        pts_ = {in.start, in.goal};
+        pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
+        n_static_ = standing.p.size();
+        for (V2 q : in.extra)
+            if (map.point_free(q, scratch_)) pts_.push_back(q);
+        size_t n = pts_.size();
+        nbrs_.resize(n);
+        done_.assign(n, 0);
+        thr_.assign(n, -1.0);
+        safe_.resize(n);
+        safe_done_.assign(n, 0);
+    }
+
+    size_t size() const { return pts_.size(); }
+    V2 at(int32_t i) const { return pts_[i]; }
+
+    const std::vector<SafeInterval>& safe(int32_t i) {
+        if (!safe_done_[i]) safe_[i] = standing_safe(movers_, pts_[i], 0.0), safe_done_[i] = 1;
+        return safe_[i];
+    }
+
+    const std::vector<int32_t>& neighbours(int32_t i, Deadline& deadline) {
+        if (done_[i]) return nbrs_[i];
+        std::vector<int32_t>& out = nbrs_[i];
+        V2 p = pts_[i];
+        bool on_map = is_static(i);
+        double ti = thr(i);
+        for (size_t j = 0; j < n_static_; ++j) {
+            int32_t v = static_cast<int32_t>(j + 2);
+            if (v == i) continue;
+            V2 d = pts_[v] - p;
+            if (!tangent(j, d) || (on_map && !tangent(i - 2, d))) continue;
+            if ((j & 63) == 0 && deadline.expired()) throw Expired{};
+            if (map_.segment_free(p, pts_[v], ti, scratch_)) out.push_back(v);
+        }
+        // The goal and the nearest side-step points, wherever the segment is free.
+        std::vector<std::pair<double, int32_t>> extras;
+        for (size_t v = 2 + n_static_; v < pts_.size(); ++v)
+            if (static_cast<int32_t>(v) != i) extras.push_back({norm(pts_[v] - p), static_cast<int32_t>(v)});
+        size_t keep = std::min(extras.size(), kExtraNeighbours);
+        std::partial_sort(extras.begin(), extras.begin() + keep, extras.end());
+        std::vector<int32_t> more{1};
+        for (size_t k = 0; k < keep; ++k) more.push_back(extras[k].second);
+        for (int32_t v : more) {
+            if (v == i) continue;
+            if (map_.segment_free(p, pts_[v], std::min(ti, thr(v)), scratch_)) out.push_back(v);
+        }
+        done_[i] = 1;
+        return out;
+    }
+
+  private:
+    bool is_static(int32_t i) const { return i >= 2 && static_cast<size_t>(i) < 2 + n_static_; }
+
+    // The clearance a segment from vertex i must keep: the map's, or less where i itself touches
+    // an obstacle (within the tolerance) and may leave it along a segment that keeps its own.
+    double thr(int32_t i) {
+        if (thr_[i] < 0) {
+            double need = map_.need();
+            thr_[i] = map_.point_mode() || is_static(i)
+                          ? need
+                          : std::max(0.0, std::min(need, map_.clearance(pts_[i], map_.safety(), scratch_) - tol_));
+        }
+        return thr_[i];
+    }
+
+    // Is the line along d through standing point j tangent to its polygon there (both of the
+    // polygon's sides at j on one side of the line, within the tolerance)?
+    bool tangent(size_t j, V2 d) const {
+        double tl = tol_ * norm(d);
+        if (!(tl > 0)) return false;
+        double c1 = cross(standing_.ein[j], d), c2 = cross(d, standing_.eout[j]);
+        return (c1 >= -tl && c2 >= -tl) || (c1 <= tl && c2 <= tl);
+    }
+
+    const StaticMap& map_;
+    const StandingPoints& standing_;
+    const Movers& movers_;
+    double tol_;
+    std::vector<V2> pts_;
+    size_t n_static_;
+    std::vector<std::vector<int32_t>> nbrs_;
+    std::vector<uint8_t> done_;
+    std::vector<double> thr_;
+    std::vector<std::vector<SafeInterval>> safe_;
+    std::vector<uint8_t> safe_done_;
+    Scratch scratch_;
+};
+
+struct Parent {
+    uint64_t prev;
+    int32_t chain, search, label;
+};
+
+}  // namespace
+
+TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& standing, const Movers& movers,
+                               const TimedSearchInput& in, Deadline& deadline) {
+    TimedSearchResult res;
+    try {
+        Graph g(map, standing, movers, in);
+        res.graph_vertices = g.size();
+        auto h = [&](int32_t i) { return norm(g.at(i) - in.goal) / in.speed; };
+        const auto& s0 = g.safe(0);
+        int32_t k0 = -1;
+        for (size_t k = 0; k < s0.size(); ++k)
+            if (s0[k].lo <= 0.0 && 0.0 <= s0[k].hi) {
+                k0 = static_cast<int32_t>(k);
+                break;
+            }
+        if (k0 < 0) {
+            res.status = TimedSearchResult::start_blocked;
+            return res;
+        }
+        std::vector<Chain> chains;
+        std::unordered_map<uint64_t, int32_t> chain_of;
+        std::vector<ChainSearch> searches;
+        std::unordered_map<uint64_t, double> best;
+        std::unordered_map<uint64_t, Parent> parent;
+        std::unordered_set<uint64_t> closed;
+        using Entry = std::tuple<double, double, int32_t, int32_t>;  // f, arrival, vertex, interval
+        std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
+        uint64_t root = key(0, k0);
+        best[root] = 0.0;
+        heap.push({h(0), 0.0, 0, k0});
+        while (!heap.empty()) {
+            if (deadline.expired()) throw Expired{};
+            auto [f, arrival, i, k] = heap.top();
+            heap.pop();
+            uint64_t here = key(i, k);
+            if (!closed.insert(here).second) continue;
+            if (i == 1) {
+                // Walk back: each step is one edge's chain timing.
+                std::vector<const Parent*> steps;
+                for (uint64_t s = here; s != root; s = parent.at(s).prev) steps.push_back(&parent.at(s));
+                std::vector<Row> rows;
+                for (auto it = steps.rbegin(); it != steps.rend(); ++it) {
+                    std::vector<Row> piece;
+                    trace_chain(searches[(*it)->search], (*it)->label, chains[(*it)->chain], piece, res.waits);
+                    rows.insert(rows.end(), piece.begin() + (rows.empty() ? 0 : 1), piece.end());
+                }
+                if (rows.empty()) rows.push_back({in.start.x, in.start.y, 0.0});
+                res.rows = compact(rows);
+                res.status = TimedSearchResult::found;
+                res.chains = chains.size();
+                return res;
+            }
+            if (++res.expansions > in.max_expansions) {
+                res.status = TimedSearchResult::capped;
+                res.chains = chains.size();
+                return res;
+            }
+            double latest = g.safe(i)[k].hi;
+            const std::vector<int32_t> nbrs = g.neighbours(i, deadline);
+            for (int32_t j : nbrs) {
+                auto found = chain_of.find(key(i, j));
+                int32_t c;
+                if (found == chain_of.end()) {
+                    c = static_cast<int32_t>(chains.size());
+                    chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
+                                                 &g.safe(i), &g.safe(j)));
+                    chain_of[key(i, j)] = c;
+                } else {
+                    c = found->second;
+                }
+                const Chain& chain = chains[c];
+                ChainSearch search = search_chain(chain, in.speed, arrival, latest, deadline);
+                int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
+                bool used = false;
+                int32_t sid = static_cast<int32_t>(searches.size());
+                for (size_t kk = 0; kk < chain.safe[last].size(); ++kk) {
+                    int32_t lab = search.at(last, static_cast<int32_t>(kk));
+                    if (lab < 0) continue;
+                    double t = search.labels[lab].arrival;
+                    uint64_t state = key(j, static_cast<int32_t>(kk));
+                    if (closed.count(state)) continue;
+                    auto b = best.find(state);
+                    if (b != best.end() && t >= b->second) continue;
+                    if (t + h(j) >= in.upper) continue;
+                    best[state] = t;
+                    parent[state] = {here, c, sid, lab};
+                    heap.push({t + h(j), t, j, static_cast<int32_t>(kk)});
+                    used = true;
+                }
+                if (used) searches.push_back(std::move(search));
+            }
+        }
+        res.status = TimedSearchResult::no_path;
+        res.chains = chains.size();
+    } catch (const Expired&) {
+        res.status = TimedSearchResult::expired;
+    }
+    return res;
+}
+
+}  // namespace detour

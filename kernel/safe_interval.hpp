@@ -1,0 +1,46 @@
+// Earliest arrival over a visibility graph among moving obstacles: safe-interval path planning
+// (SIPP, Phillips & Likhachev 2011) with stop-and-go edges.
+//
+// States are (vertex, safe interval). An edge is driven at full speed with optional stops at its
+// start and just before each region it crosses (a stopping chain, timing.hpp), so its collision
+// windows with every mover are exact. A* on arrival time with the admissible heuristic
+// |p - goal| / speed, expanding each state once: the earliest arrival over the graph.
+//
+// The graph: start, goal, the static map's standing points (each node circle circumscribed, so
+// the robot may stand on them) joined by free segments tangent at both ends, and side-step
+// points (timing.hpp) offered to each expansion by nearness. Optimal among plans that bend at
+// those vertices and stop at chain stopping points; time-optimal planning among moving obstacles
+// is NP-hard in the plane, so no planner of this speed does better in general.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "static_map.hpp"
+#include "timing.hpp"
+
+namespace detour {
+
+struct StandingPoints {
+    std::vector<V2> p, ein, eout;  // point, and the directions of the polyline's sides there
+};
+
+struct TimedSearchInput {
+    V2 start, goal;
+    double speed, tol;
+    double upper = kInf;  // prune states that cannot arrive before this (a plan in hand)
+    uint64_t max_expansions = 0;
+    std::vector<V2> extra;  // side-step points
+};
+
+struct TimedSearchResult {
+    enum Status : int { found = 0, no_path = 1, expired = 2, capped = 3, start_blocked = 4 } status = no_path;
+    std::vector<Row> rows;
+    std::vector<TimedWait> waits;
+    uint64_t expansions = 0, graph_vertices = 0, chains = 0;
+};
+
+TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& standing, const Movers& movers,
+                               const TimedSearchInput& in, Deadline& deadline);
+
+}  // namespace detour
