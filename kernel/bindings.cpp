@@ -79,18 +79,23 @@ std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& off
 
 using Rows3 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
-std::unique_ptr<detour::Movers> build_movers(int32_t count, const Rows3& pieces, const Points& vertices,
-                                             const Ints& offsets, const Ints& owners, double grow,
-                                             const Rows3& discs) {
+std::unique_ptr<detour::Movers> build_movers(int32_t count, const Rows3& knots, const Points& tails,
+                                             const Points& vertices, const Ints& offsets, const Ints& owners,
+                                             double grow, const Rows3& discs) {
     if (count < 0) throw std::invalid_argument("count must be >= 0");
-    if (pieces.shape(0) > 0 && pieces.shape(1) != 7)
-        throw std::invalid_argument("pieces must be (k, 7): mover, t0, t1, ox, oy, vx, vy");
-    std::vector<detour::Piece> ps;
-    for (size_t k = 0; k < pieces.shape(0); ++k) {
-        auto mover = static_cast<int32_t>(pieces(k, 0));
-        if (mover < 0 || mover >= count) throw std::invalid_argument("a piece's mover is out of range");
-        ps.push_back({mover, pieces(k, 1), pieces(k, 2), {pieces(k, 3), pieces(k, 4)}, {pieces(k, 5), pieces(k, 6)}});
+    if (knots.shape(0) > 0 && knots.shape(1) != 4) throw std::invalid_argument("knots must be (k, 4): mover, t, ox, oy");
+    std::vector<detour::Knot> ks;
+    for (size_t k = 0; k < knots.shape(0); ++k) {
+        auto mover = static_cast<int32_t>(knots(k, 0));
+        if (mover < 0 || mover >= count) throw std::invalid_argument("a knot's mover is out of range");
+        bool first = k == 0 || ks.back().mover != mover;
+        if (first && knots(k, 1) != 0.0) throw std::invalid_argument("a mover's first knot is at t = 0");
+        if (!first && !(knots(k, 1) > ks.back().t)) throw std::invalid_argument("knot times must increase");
+        if (first && k > 0 && mover < ks.back().mover) throw std::invalid_argument("knots must be grouped by mover");
+        ks.push_back({mover, knots(k, 1), {knots(k, 2), knots(k, 3)}});
     }
+    std::vector<V2> tl = as_points(tails);
+    if (tl.size() != static_cast<size_t>(count)) throw std::invalid_argument("one tail velocity per mover");
     std::vector<V2> verts = as_points(vertices);
     std::vector<int32_t> offs(offsets.data(), offsets.data() + offsets.shape(0));
     std::vector<int32_t> own(owners.data(), owners.data() + owners.shape(0));
@@ -109,7 +114,7 @@ std::unique_ptr<detour::Movers> build_movers(int32_t count, const Rows3& pieces,
         if (mover < 0 || mover >= count) throw std::invalid_argument("a disc's mover is out of range");
         ds.push_back({mover, {discs(k, 1), discs(k, 2)}, discs(k, 3)});
     }
-    return std::make_unique<detour::Movers>(count, std::move(ps), verts, offs, own, grow, std::move(ds));
+    return std::make_unique<detour::Movers>(count, ks, tl, verts, offs, own, grow, std::move(ds));
 }
 
 nb::ndarray<nb::numpy, double> rows_array(const std::vector<detour::Row>& rows) {
@@ -243,19 +248,21 @@ NB_MODULE(_kernel, m) {
                 if (r.status == detour::TimedSearchResult::expired)
                     throw KernelTimeout("the safe-interval search ran out of time");
                 return nb::make_tuple(static_cast<int>(r.status), rows_array(r.rows), waits_array(r.waits),
-                                      r.expansions, r.graph_vertices, r.chains);
+                                      r.expansions, r.graph_vertices, r.chains, r.edges);
             },
             "movers"_a, "points"_a, "ein"_a, "eout"_a, "sx"_a, "sy"_a, "gx"_a, "gy"_a, "extra"_a, "speed"_a,
             "tol"_a, "upper"_a, "max_expansions"_a, "seconds"_a,
             "Earliest arrival over the standing points' graph among the movers: (status 0 found / 1 no path "
-            "/ 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices, chains).")
+            "/ 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices, chains built, "
+            "chain searches).")
 ;
 
     nb::class_<detour::Movers>(m, "Movers")
-        .def_static("build", &build_movers, "count"_a, "pieces"_a, "vertices"_a, "offsets"_a, "owners"_a,
-                    "grow"_a, "discs"_a,
-                    "Movers from trajectory pieces (mover, t0, t1, ox, oy, vx, vy), convex CCW polygons "
-                    "(concatenated, offsets, owner per polygon) grown by `grow`, and discs (mover, x, y, r).")
+        .def_static("build", &build_movers, "count"_a, "knots"_a, "tails"_a, "vertices"_a, "offsets"_a,
+                    "owners"_a, "grow"_a, "discs"_a,
+                    "Movers from trajectory knots (mover, t, ox, oy; grouped by mover, times increasing from "
+                    "0), tail velocities (count, 2), simple CCW polygons (concatenated, offsets, owner per "
+                    "polygon) grown by `grow`, and discs (mover, x, y, r).")
         .def_prop_ro("count", &detour::Movers::count)
         .def_prop_ro("part_count", &detour::Movers::part_count)
         .def(

@@ -99,14 +99,17 @@ void clip_convex(std::vector<V2>& poly, V2 n, double c, std::vector<V2>& out) {
     poly.swap(out);
 }
 
-double LegRegions::s_min(const Region& r) const {
-    if (r.kind == Region::poly) {
-        double m = kInf;
-        for (int32_t k = r.begin; k < r.end; ++k) m = std::min(m, pool[k].x);
-        return m;
-    }
-    return r.s_lo;
+void LegRegions::add_polygon(Region r, const std::vector<V2>& poly) {
+    r.kind = Region::poly;
+    r.begin = static_cast<int32_t>(pool.size());
+    pool.insert(pool.end(), poly.begin(), poly.end());
+    r.end = static_cast<int32_t>(pool.size());
+    r.s_lo = kInf, r.s_hi = -kInf;
+    for (V2 q : poly) r.s_lo = std::min(r.s_lo, q.x), r.s_hi = std::max(r.s_hi, q.x);
+    regions.push_back(r);
 }
+
+double LegRegions::s_min(const Region& r) const { return r.s_lo; }
 
 bool LegRegions::standing(const Region& r, double s, double& lo, double& hi) const {
     if (r.kind == Region::band) {
@@ -122,9 +125,7 @@ bool LegRegions::standing(const Region& r, double s, double& lo, double& hi) con
         lo = r.t_lo + std::max(a, 0.0), hi = r.t_lo + std::min(b, T);
         return hi > lo;
     }
-    double smin = kInf, smax = -kInf;
-    for (int32_t k = r.begin; k < r.end; ++k) smin = std::min(smin, pool[k].x), smax = std::max(smax, pool[k].x);
-    if (!(smin < s && s < smax)) return false;
+    if (!(r.s_lo < s && s < r.s_hi)) return false;
     lo = kInf, hi = -kInf;
     int32_t m = r.end - r.begin;
     for (int32_t k = 0; k < m; ++k) {
@@ -138,6 +139,7 @@ bool LegRegions::standing(const Region& r, double s, double& lo, double& hi) con
 }
 
 bool LegRegions::departures(const Region& r, double s0, double s1, double speed, double& lo, double& hi) const {
+    if (r.s_hi <= s0 || r.s_lo >= s1) return false;  // the hop ends before the region or starts after it
     if (r.kind == Region::band) {
         double a = std::max(r.s_lo, s0), b = std::min(r.s_hi, s1);
         if (!(b > a)) return false;
@@ -150,12 +152,11 @@ bool LegRegions::departures(const Region& r, double s0, double s1, double speed,
         return hi > lo;
     }
     // t - (s - s0) / speed over the polygon clipped to s0 <= s <= s1.
-    std::vector<V2> p(pool.begin() + r.begin, pool.begin() + r.end), scratch;
-    double smin = kInf, smax = -kInf;
-    for (V2 q : p) smin = std::min(smin, q.x), smax = std::max(smax, q.x);
-    if (smax <= s0 || smin >= s1) return false;
-    if (smin < s0) clip_convex(p, {-1, 0}, -s0, scratch);
-    if (!p.empty() && smax > s1) clip_convex(p, {1, 0}, s1, scratch);
+    std::vector<V2>& p = clip_a_;
+    std::vector<V2>& scratch = clip_b_;
+    p.assign(pool.begin() + r.begin, pool.begin() + r.end);
+    if (r.s_lo < s0) clip_convex(p, {-1, 0}, -s0, scratch);
+    if (!p.empty() && r.s_hi > s1) clip_convex(p, {1, 0}, s1, scratch);
     if (p.size() < 3) return false;
     lo = kInf, hi = -kInf;
     for (V2 q : p) {
@@ -176,55 +177,142 @@ bool LegRegions::time_span(const Region& r, double& lo, double& hi) const {
     return lo <= hi;
 }
 
-Movers::Movers(int32_t count, std::vector<Piece> pieces, const std::vector<V2>& vertices,
-               const std::vector<int32_t>& offsets, const std::vector<int32_t>& poly_owner, double grow,
-               std::vector<DiscPart> discs)
-    : movers_(count), pieces_(std::move(pieces)), discs_(std::move(discs)) {
+namespace {
+
+// Triangles (vertex index triples, counter-clockwise) of a simple CCW polygon by ear clipping;
+// vertices on a straight line are dropped. Falls back to the convex hull of what is left when
+// rounding leaves no ear (a superset: safe).
+std::vector<std::vector<V2>> convex_pieces(const std::vector<V2>& v) {
+    size_t n = v.size();
+    auto turn = [&](V2 a, V2 b, V2 c) { return cross(b - a, c - b); };
+    bool convex = true;
+    for (size_t k = 0; k < n && convex; ++k) convex = turn(v[(k + n - 1) % n], v[k], v[(k + 1) % n]) >= 0;
+    if (convex) return {v};
+    std::vector<std::vector<V2>> out;
+    std::vector<size_t> idx(n);
+    for (size_t k = 0; k < n; ++k) idx[k] = k;
+    auto inside = [&](V2 p, V2 a, V2 b, V2 c) {  // in the closed triangle a b c (CCW)
+        return cross(b - a, p - a) >= 0 && cross(c - b, p - b) >= 0 && cross(a - c, p - c) >= 0;
+    };
+    while (idx.size() > 3) {
+        size_t m = idx.size();
+        bool clipped = false;
+        for (size_t i = 0; i < m; ++i) {
+            V2 a = v[idx[(i + m - 1) % m]], b = v[idx[i]], c = v[idx[(i + 1) % m]];
+            double t = turn(a, b, c);
+            if (t == 0) {  // b on the line a c: drop it, no triangle
+                idx.erase(idx.begin() + static_cast<long>(i));
+                clipped = true;
+                break;
+            }
+            if (t < 0) continue;
+            bool ear = true;
+            for (size_t j = 0; j < m && ear; ++j) {
+                if (j == i || j == (i + 1) % m || j == (i + m - 1) % m) continue;
+                V2 p = v[idx[j]];
+                if ((p.x == a.x && p.y == a.y) || (p.x == c.x && p.y == c.y)) continue;
+                ear = !inside(p, a, b, c);
+            }
+            if (!ear) continue;
+            out.push_back({a, b, c});
+            idx.erase(idx.begin() + static_cast<long>(i));
+            clipped = true;
+            break;
+        }
+        if (!clipped) {
+            // No ear within rounding: the hull of the rest holds it.
+            std::vector<V2> rest;
+            for (size_t k : idx) rest.push_back(v[k]);
+            std::sort(rest.begin(), rest.end(), [](V2 p, V2 q) { return p.x < q.x || (p.x == q.x && p.y < q.y); });
+            std::vector<V2> hull(2 * rest.size());
+            size_t k = 0;
+            for (size_t i = 0; i < rest.size(); ++i) {
+                while (k >= 2 && cross(hull[k - 1] - hull[k - 2], rest[i] - hull[k - 2]) <= 0) --k;
+                hull[k++] = rest[i];
+            }
+            for (size_t i = rest.size() - 1, lo = k + 1; i-- > 0;) {
+                while (k >= lo && cross(hull[k - 1] - hull[k - 2], rest[i] - hull[k - 2]) <= 0) --k;
+                hull[k++] = rest[i];
+            }
+            hull.resize(k > 1 ? k - 1 : k);
+            out.push_back(hull);
+            return out;
+        }
+    }
+    if (idx.size() == 3 && turn(v[idx[0]], v[idx[1]], v[idx[2]]) > 0) out.push_back({v[idx[0]], v[idx[1]], v[idx[2]]});
+    return out;
+}
+
+}  // namespace
+
+Movers::Movers(int32_t count, const std::vector<Knot>& knots, const std::vector<V2>& tails,
+               const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
+               const std::vector<int32_t>& poly_owner, double grow, std::vector<DiscPart> discs)
+    : movers_(count), discs_(std::move(discs)) {
+    // Trajectory pieces from the knots (each mover's in time order; after the last, its tail).
+    for (size_t k = 0; k < knots.size(); ++k) {
+        const Knot& a = knots[k];
+        bool last = k + 1 == knots.size() || knots[k + 1].mover != a.mover;
+        if (last) {
+            pieces_.push_back({a.mover, a.t, kInf, a.off, tails[a.mover]});
+        } else {
+            const Knot& b = knots[k + 1];
+            pieces_.push_back({a.mover, a.t, b.t, a.off, (1.0 / (b.t - a.t)) * (b.off - a.off)});
+        }
+    }
     auto extend = [&](int32_t i, V2 lo, V2 hi) {
         Mover& m = movers_[i];
         m.lo = {std::min(m.lo.x, lo.x), std::min(m.lo.y, lo.y)};
         m.hi = {std::max(m.hi.x, hi.x), std::max(m.hi.y, hi.y)};
     };
+    auto normal = [](V2 e) { return unit(V2{e.y, -e.x}); };
     for (size_t p = 0; p + 1 < offsets.size(); ++p) {
         int32_t owner = poly_owner[p];
-        std::vector<V2> v(vertices.begin() + offsets[p], vertices.begin() + offsets[p + 1]);
-        size_t m = v.size();
+        std::vector<V2> shape(vertices.begin() + offsets[p], vertices.begin() + offsets[p + 1]);
         double scale = 0;
-        for (V2 q : v) scale = std::max(scale, std::max(std::fabs(q.x), std::fabs(q.y)));
+        for (V2 q : shape) scale = std::max(scale, std::max(std::fabs(q.x), std::fabs(q.y)));
         double tiny = 1e-12 * std::max(1.0, scale);
-        ConvexPart part;
-        part.mover = owner;
+        std::vector<std::vector<V2>> pieces = convex_pieces(shape);
+        bool whole = pieces.size() == 1;
         if (grow > 0) {
-            // The core 2m-gon: each corner's two neighbouring edges pushed out by `grow`; a disc
-            // of radius `grow` at each corner adds the rounded caps.
-            auto normal = [](V2 e) { return unit(V2{e.y, -e.x}); };
-            for (size_t k = 0; k < m; ++k) {
-                V2 prev = v[(k + m - 1) % m], here = v[k], next = v[(k + 1) % m];
-                V2 n1 = normal(here - prev), n2 = normal(next - here);
-                part.v.push_back(here + grow * n1);
-                if (norm(n1 - n2) > 1e-12) part.v.push_back(here + grow * n2);
-                discs_.push_back({owner, here, grow});
+            // A disc of radius `grow` at each corner adds the rounded caps to the cores below
+            // (for a convex shape they belong to its one core's group).
+            for (V2 q : shape)
+                discs_.push_back({owner, q, grow, whole ? static_cast<int32_t>(polys_.size()) : -1});
+        }
+        for (const std::vector<V2>& v : pieces) {
+            size_t m = v.size();
+            ConvexPart part;
+            part.mover = owner;
+            if (grow > 0) {
+                // The core 2m-gon: each corner's two neighbouring edges pushed out by `grow`.
+                for (size_t k = 0; k < m; ++k) {
+                    V2 prev = v[(k + m - 1) % m], here = v[k], next = v[(k + 1) % m];
+                    V2 n1 = normal(here - prev), n2 = normal(next - here);
+                    part.v.push_back(here + grow * n1);
+                    if (norm(n1 - n2) > 1e-12) part.v.push_back(here + grow * n2);
+                }
+            } else {
+                part.v = v;
             }
-        } else {
-            part.v = v;
+            // Half-planes of the edges that have a direction (repeated points have none).
+            std::vector<V2> kept;
+            for (size_t k = 0; k < part.v.size(); ++k) {
+                V2 a = part.v[k], b = part.v[(k + 1) % part.v.size()];
+                if (norm(b - a) <= tiny) continue;
+                V2 n{b.y - a.y, a.x - b.x};
+                part.n.push_back(n);
+                part.c.push_back(dot(n, a));
+                kept.push_back(a);
+            }
+            if (kept.size() < 3) continue;  // no area: forbids nothing
+            part.v = kept;
+            V2 lo{kInf, kInf}, hi{-kInf, -kInf};
+            for (V2 q : part.v) lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)}, hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
+            extend(owner, lo, hi);
+            movers_[owner].polys.push_back(static_cast<int32_t>(polys_.size()));
+            polys_.push_back(std::move(part));
         }
-        // Half-planes of the edges that have a direction (repeated points have none).
-        std::vector<V2> kept;
-        for (size_t k = 0; k < part.v.size(); ++k) {
-            V2 a = part.v[k], b = part.v[(k + 1) % part.v.size()];
-            if (norm(b - a) <= tiny) continue;
-            V2 n{b.y - a.y, a.x - b.x};
-            part.n.push_back(n);
-            part.c.push_back(dot(n, a));
-            kept.push_back(a);
-        }
-        if (kept.size() < 3) continue;  // no area: forbids nothing
-        part.v = kept;
-        V2 lo{kInf, kInf}, hi{-kInf, -kInf};
-        for (V2 q : part.v) lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)}, hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
-        extend(owner, lo, hi);
-        movers_[owner].polys.push_back(static_cast<int32_t>(polys_.size()));
-        polys_.push_back(std::move(part));
     }
     for (size_t k = 0; k < discs_.size(); ++k) {
         const DiscPart& d = discs_[k];
@@ -289,23 +377,31 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     double length = norm(d);
     V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
     V2 box_lo{std::min(a.x, b.x), std::min(a.y, b.y)}, box_hi{std::max(a.x, b.x), std::max(a.y, b.y)};
-    for (const Piece& pc : pieces_) {
+    const int64_t stride = static_cast<int64_t>(polys_.size() + discs_.size());
+    for (size_t pi = 0; pi < pieces_.size(); ++pi) {
+        const Piece& pc = pieces_[pi];
         double ta, tb;
         V2 off;
         if (!window(pc, box_lo, box_hi, t_from, ta, tb, off)) continue;
         const Mover& m = movers_[pc.mover];
-        for (int32_t k : m.polys) polygon_regions(polys_[k], a, u, length, off, pc.vel, ta, tb, out);
-        for (int32_t k : m.discs) disc_regions(discs_[k], a, u, length, off, pc.vel, ta, tb, out);
+        int64_t base = static_cast<int64_t>(pi) * stride;
+        for (int32_t k : m.polys) polygon_regions(polys_[k], a, u, length, off, pc.vel, ta, tb, base + k, out);
+        for (int32_t k : m.discs) {
+            const DiscPart& d = discs_[k];
+            int64_t group = base + (d.part >= 0 ? d.part : static_cast<int64_t>(polys_.size()) + k);
+            disc_regions(d, a, u, length, off, pc.vel, ta, tb, group, out);
+        }
     }
     return out;
 }
 
 void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,
-                             double tb, LegRegions& out) const {
+                             double tb, int64_t group, LegRegions& out) const {
     V2 base = a - off;  // the robot at s = 0, t = ta, in the obstacle's time-0 frame
     size_t m = part.n.size();
     Region r;
     r.mover = part.mover;
+    r.group = group;
     if (w.x == 0 && w.y == 0) {
         // Standing still on [ta, tb]: an s-interval for the whole window.
         double s_lo = 0, s_hi = length;
@@ -350,20 +446,17 @@ void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, 
             if (poly.size() < 3) return;
         }
     }
-    r.kind = Region::poly;
-    r.begin = static_cast<int32_t>(out.pool.size());
-    out.pool.insert(out.pool.end(), poly.begin(), poly.end());
-    r.end = static_cast<int32_t>(out.pool.size());
-    out.regions.push_back(r);
+    out.add_polygon(r, poly);
 }
 
 void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 off, V2 w, double ta, double tb,
-                          LegRegions& out) const {
+                          int64_t group, LegRegions& out) const {
     // x = q0 + s u - w (t - ta): the robot relative to the disc's centre.
     V2 q0 = a - disc.c - off;
     double R = disc.r;
     Region r;
     r.mover = disc.mover;
+    r.group = group;
     double along = dot(q0, u), across = cross(u, q0);
     if (w.x == 0 && w.y == 0) {
         double h2 = R * R - across * across;
@@ -391,11 +484,7 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
         clip_convex(poly, {1, -wu}, h - along - wu * ta, scratch);
         if (poly.size() >= 3) clip_convex(poly, {-1, wu}, h + along + wu * ta, scratch);
         if (poly.size() < 3) return;
-        r.kind = Region::poly;
-        r.begin = static_cast<int32_t>(out.pool.size());
-        out.pool.insert(out.pool.end(), poly.begin(), poly.end());
-        r.end = static_cast<int32_t>(out.pool.size());
-        out.regions.push_back(r);
+        out.add_polygon(r, poly);
         return;
     }
     r.kind = Region::ellipse;

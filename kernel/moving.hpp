@@ -52,6 +52,14 @@ struct DiscPart {
     int32_t mover;
     V2 c;
     double r;
+    int32_t part = -1;  // the convex polygon whose corner it rounds, -1 for a circle obstacle
+};
+
+// A trajectory knot: the mover's offset at time t (knots of one mover in time order, from 0).
+struct Knot {
+    int32_t mover;
+    double t;
+    V2 off;
 };
 
 struct Mover {
@@ -65,19 +73,27 @@ struct Region {
     enum Kind : uint8_t { poly, band, ellipse };
     Kind kind;
     int32_t mover;
+    // Regions of one convex piece of the envelope on one trajectory piece share a group: their
+    // union is convex (the preimage of a convex set under an affine map), so a robot needs one
+    // stopping point before the group, not one per region.
+    int64_t group = 0;
     // band: (s_lo, s_hi) x (t_lo, t_hi); poly: vertices [begin, end) of the leg's pool, columns
     // s and t; ellipse: |q0 + s u - w (t - t_lo)| < r with t_lo < t < t_hi and 0 < s < length.
+    // Every kind keeps its extent along the leg in (s_lo, s_hi).
     double s_lo = 0, s_hi = 0, t_lo = 0, t_hi = 0;
     int32_t begin = 0, end = 0;
     V2 q0, u, w;
     double r = 0, length = 0;
 };
 
-// The regions of one leg; polygon vertices in one pool.
-struct LegRegions {
+// The regions of one leg; polygon vertices in one pool. Not for sharing between threads (its
+// queries reuse scratch buffers).
+class LegRegions {
+  public:
     std::vector<Region> regions;
     std::vector<V2> pool;  // (s, t) vertices of the polygon regions
 
+    void add_polygon(Region r, const std::vector<V2>& poly);
     // Smallest arc length of region k (where a robot coming from s = 0 would first meet it).
     double s_min(const Region& r) const;
     // Open interval of times standing at s is forbidden by region k; false if none.
@@ -86,16 +102,20 @@ struct LegRegions {
     bool departures(const Region& r, double s0, double s1, double speed, double& lo, double& hi) const;
     // Open interval of times the region spans (its extent along t).
     bool time_span(const Region& r, double& lo, double& hi) const;
+
+  private:
+    mutable std::vector<V2> clip_a_, clip_b_;
 };
 
 class Movers {
   public:
-    // pieces: one row per trajectory piece; polygons: CCW convex pieces (concatenated, part p
-    // owning [offsets[p], offsets[p+1])) grown by `grow` (0: the polygon itself); discs: centre
-    // and radius as given (already grown).
-    Movers(int32_t count, std::vector<Piece> pieces, const std::vector<V2>& vertices,
-           const std::vector<int32_t>& offsets, const std::vector<int32_t>& poly_owner, double grow,
-           std::vector<DiscPart> discs);
+    // knots: every mover's trajectory knots (grouped by mover, in time order, the first at 0);
+    // tails: each mover's velocity after its last knot; polygons: simple CCW polygons
+    // (concatenated, polygon p owning [offsets[p], offsets[p+1])), split into convex pieces and
+    // grown by `grow` (0: the polygon itself); discs: centre and radius as given (already grown).
+    Movers(int32_t count, const std::vector<Knot>& knots, const std::vector<V2>& tails,
+           const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
+           const std::vector<int32_t>& poly_owner, double grow, std::vector<DiscPart> discs);
 
     int32_t count() const { return static_cast<int32_t>(movers_.size()); }
     bool empty() const { return pieces_.empty(); }
@@ -118,9 +138,9 @@ class Movers {
     // Sub-interval [ta, tb] of piece k's time when its mover's bounds can overlap the box.
     bool window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const;
     void polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,
-                         double tb, LegRegions& out) const;
+                         double tb, int64_t group, LegRegions& out) const;
     void disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 off, V2 w, double ta, double tb,
-                      LegRegions& out) const;
+                      int64_t group, LegRegions& out) const;
 
     std::vector<Mover> movers_;
     std::vector<Piece> pieces_;

@@ -141,16 +141,56 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         std::unordered_map<uint64_t, double> best;
         std::unordered_map<uint64_t, Parent> parent;
         std::unordered_set<uint64_t> closed;
-        using Entry = std::tuple<double, double, int32_t, int32_t>;  // f, arrival, vertex, interval
+        // Entries are states (j < 0: vertex i in interval k, reached at `t`) or edges not yet
+        // evaluated (from state (i, k), expanded at `t`, to vertex j), keyed by a lower bound of
+        // what they can give: an edge's chain is built and searched only when its bound comes up,
+        // so the edges the goal is reached without never cost anything (lazy A*; the bound is
+        // below every key the edge's states get, so the order stays exact).
+        using Entry = std::tuple<double, double, int32_t, int32_t, int32_t>;  // key, t, i, k, j
         std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
         uint64_t root = key(0, k0);
         best[root] = 0.0;
-        heap.push({h(0), 0.0, 0, k0});
+        heap.push({h(0), 0.0, 0, k0, -1});
         while (!heap.empty()) {
             if (deadline.expired()) throw Expired{};
-            auto [f, arrival, i, k] = heap.top();
+            auto [f, arrival, i, k, j] = heap.top();
             heap.pop();
             uint64_t here = key(i, k);
+            if (j >= 0) {
+                // Evaluate edge i -> j from state (i, k), left no earlier than `arrival`.
+                ++res.edges;
+                auto found = chain_of.find(key(i, j));
+                int32_t c;
+                if (found == chain_of.end()) {
+                    c = static_cast<int32_t>(chains.size());
+                    chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
+                                                 &g.safe(i), &g.safe(j)));
+                    chain_of[key(i, j)] = c;
+                } else {
+                    c = found->second;
+                }
+                const Chain& chain = chains[c];
+                ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline);
+                int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
+                bool used = false;
+                int32_t sid = static_cast<int32_t>(searches.size());
+                for (size_t kk = 0; kk < chain.safe[last].size(); ++kk) {
+                    int32_t lab = search.at(last, static_cast<int32_t>(kk));
+                    if (lab < 0) continue;
+                    double t = search.labels[lab].arrival;
+                    uint64_t state = key(j, static_cast<int32_t>(kk));
+                    if (closed.count(state)) continue;
+                    auto b = best.find(state);
+                    if (b != best.end() && t >= b->second) continue;
+                    if (t + h(j) >= in.upper) continue;
+                    best[state] = t;
+                    parent[state] = {here, c, sid, lab};
+                    heap.push({t + h(j), t, j, static_cast<int32_t>(kk), -1});
+                    used = true;
+                }
+                if (used) searches.push_back(std::move(search));
+                continue;
+            }
             if (!closed.insert(here).second) continue;
             if (i == 1) {
                 // Walk back: each step is one edge's chain timing.
@@ -173,39 +213,10 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 res.chains = chains.size();
                 return res;
             }
-            double latest = g.safe(i)[k].hi;
-            const std::vector<int32_t> nbrs = g.neighbours(i, deadline);
-            for (int32_t j : nbrs) {
-                auto found = chain_of.find(key(i, j));
-                int32_t c;
-                if (found == chain_of.end()) {
-                    c = static_cast<int32_t>(chains.size());
-                    chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
-                                                 &g.safe(i), &g.safe(j)));
-                    chain_of[key(i, j)] = c;
-                } else {
-                    c = found->second;
-                }
-                const Chain& chain = chains[c];
-                ChainSearch search = search_chain(chain, in.speed, arrival, latest, deadline);
-                int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
-                bool used = false;
-                int32_t sid = static_cast<int32_t>(searches.size());
-                for (size_t kk = 0; kk < chain.safe[last].size(); ++kk) {
-                    int32_t lab = search.at(last, static_cast<int32_t>(kk));
-                    if (lab < 0) continue;
-                    double t = search.labels[lab].arrival;
-                    uint64_t state = key(j, static_cast<int32_t>(kk));
-                    if (closed.count(state)) continue;
-                    auto b = best.find(state);
-                    if (b != best.end() && t >= b->second) continue;
-                    if (t + h(j) >= in.upper) continue;
-                    best[state] = t;
-                    parent[state] = {here, c, sid, lab};
-                    heap.push({t + h(j), t, j, static_cast<int32_t>(kk)});
-                    used = true;
-                }
-                if (used) searches.push_back(std::move(search));
+            for (int32_t nb : g.neighbours(i, deadline)) {
+                double lb = arrival + norm(g.at(nb) - g.at(i)) / in.speed;
+                if (lb + h(nb) >= in.upper) continue;
+                heap.push({lb + h(nb), arrival, i, k, nb});
             }
         }
         res.status = TimedSearchResult::no_path;

@@ -37,7 +37,7 @@ struct TimedSearchResult {
     enum Status : int { found = 0, no_path = 1, expired = 2, capped = 3, start_blocked = 4 } status = no_path;
     std::vector<Row> rows;
     std::vector<TimedWait> waits;
-    uint64_t expansions = 0, graph_vertices = 0, chains = 0;
+    uint64_t expansions = 0, graph_vertices = 0, chains = 0, edges = 0;  // edges: chain searches run
 };
 
 TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& standing, const Movers& movers,

@@ -53,15 +53,22 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     double s_base = 0;
     size_t n = polyline.size();
     std::vector<double> cuts;
+    std::vector<std::pair<int64_t, double>> groups;
     for (size_t i = 0; i + 1 < n; ++i) {
         if (deadline.expired()) throw Expired{};
         V2 a = polyline[i], b = polyline[i + 1];
         double length = norm(b - a);
         if (length == 0) continue;
         LegRegions leg = movers.leg_regions(a, b, t_from);
+        // One stopping point just before each group of regions (a convex piece of an envelope on
+        // one trajectory piece): where its union begins along the leg.
+        groups.clear();
+        for (const Region& r : leg.regions) groups.push_back({r.group, leg.s_min(r)});
+        std::sort(groups.begin(), groups.end());
         cuts.assign(1, 0.0);
-        for (const Region& r : leg.regions) {
-            double s_stop = leg.s_min(r) - tol;
+        for (size_t g = 0; g < groups.size(); ++g) {
+            if (g > 0 && groups[g].first == groups[g - 1].first) continue;  // sorted: the first is the least
+            double s_stop = groups[g].second - tol;
             if (0 < s_stop && s_stop < length) cuts.push_back(s_stop);
         }
         std::sort(cuts.begin(), cuts.end());
@@ -262,14 +269,26 @@ std::pair<int32_t, double> timeline_conflict(const std::vector<Row>& rows, const
 }
 
 std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& movers, double margin) {
+    // Per group of regions (one convex piece of an envelope on one trajectory piece): the first,
+    // middle and last instant of their union.
     std::map<int32_t, std::vector<double>> instants;
+    std::map<int64_t, std::pair<int32_t, std::pair<double, double>>> spans;
     for (size_t i = 0; i + 1 < path.size(); ++i) {
         LegRegions leg = movers.leg_regions(path[i], path[i + 1], 0.0);
+        spans.clear();
         for (const Region& r : leg.regions) {
             double lo, hi;
             if (!leg.time_span(r, lo, hi)) continue;
             if (!std::isfinite(hi)) hi = lo;
-            auto& v = instants[r.mover];
+            auto got = spans.emplace(r.group, std::make_pair(r.mover, std::make_pair(lo, hi)));
+            if (!got.second) {
+                auto& span = got.first->second.second;
+                span.first = std::min(span.first, lo), span.second = std::max(span.second, hi);
+            }
+        }
+        for (const auto& [group, owner_span] : spans) {
+            auto [lo, hi] = owner_span.second;
+            auto& v = instants[owner_span.first];
             v.insert(v.end(), {lo, 0.5 * (lo + hi), hi});
         }
     }

@@ -67,7 +67,8 @@ class Trajectory:
     def from_path(reference: Array, path: Array, speed: float) -> Trajectory:
         """The reference point travels from ``reference`` through each point of ``path`` at ``speed``.
 
-        Zero-length legs are skipped; the obstacle stays at the last point.
+        Legs too short to advance the clock (zero length, or below the resolution of the time
+        reached) are skipped, so knot times increase strictly; the obstacle stays at the last point.
         """
         times = [0.0]
         offsets = [np.zeros(2)]
@@ -75,8 +76,8 @@ class Trajectory:
         t = 0.0
         for target in np.asarray(path, dtype=np.float64).reshape(-1, 2):
             step = float(np.hypot(*(target - here)))
-            if step == 0.0:
-                continue
+            if t + step / speed <= t:
+                continue  # no leg at all, or one too short to advance the clock
             t += step / speed
             times.append(t)
             offsets.append(target - reference)

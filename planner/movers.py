@@ -5,9 +5,9 @@
 search and the paper's waiting concept. The envelopes stay exact (``kernel/moving.hpp``):
 
 - ``"exact"``: a circle grows into a disc of radius ``r + s``; a polygon into its convex pieces
-  (itself when convex, else its constrained Delaunay triangles), each grown by ``s`` into a core
-  polygon plus one disc of radius ``s`` per corner — the Minkowski sum with the safety disc, no
-  arc polygonised. A point robot (``s = 0``) meets the shapes themselves.
+  (itself when convex, else ear-clipped triangles), each grown by ``s`` into a core polygon, plus
+  one disc of radius ``s`` per corner — the Minkowski sum with the safety disc, no arc
+  polygonised. A point robot (``s = 0``) meets the shapes themselves.
 - ``"box"``: the paper's amplified bounding box.
 
 The kernel computes the regions a mover forbids in the (arc length, time) plane of a leg in
@@ -21,11 +21,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 
 from . import _kernel
 from .envelopes import box_envelope
-from .geometry import Array, convex_hull, ensure_ccw
+from .geometry import Array
 from .model import Circle, Environment, Obstacle, Polygon
 
 __all__ = ["MovingSet", "moving_envelopes"]
@@ -50,14 +49,6 @@ class MovingSet:
         return self.ids[i] if i >= 0 else None
 
 
-def _convex_pieces(v: Array) -> list[Array]:
-    """``v`` (CCW) if convex, else its constrained Delaunay triangles (CCW)."""
-    if len(convex_hull(v)) == len(v):
-        return [np.asarray(v, dtype=np.float64)]
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(v)))
-    return [np.asarray(ensure_ccw(shapely.get_coordinates(t)[:-1]), dtype=np.float64) for t in tris]
-
-
 def moving_envelopes(env: Environment, kind: str) -> MovingSet:
     """The envelopes of ``env``'s moving obstacles for envelope ``kind`` (``"exact"`` or ``"box"``)."""
     return movers_of(env.moving_obstacles, env.robot.safety, kind)
@@ -69,14 +60,17 @@ def movers_of(
     """:func:`moving_envelopes` of ``obstacles`` (each with a trajectory) for a robot of ``safety``,
     in a frame whose origin is at ``origin`` of the obstacles' (a static map's frame)."""
     o0 = np.zeros(2) if origin is None else np.asarray(origin, dtype=np.float64).reshape(2)
-    pieces: list[tuple[float, ...]] = []
+    knots: list[list[float]] = []
+    tails: list[list[float]] = []
     polys: list[Array] = []
     owners: list[int] = []
     discs: list[tuple[float, float, float, float]] = []
     for i, o in enumerate(obstacles):
-        assert o.trajectory is not None
-        for p in o.trajectory.pieces(0.0, np.inf):
-            pieces.append((i, p.t_start, p.t_end, p.offset[0], p.offset[1], p.velocity[0], p.velocity[1]))
+        traj = o.trajectory
+        assert traj is not None
+        for t, (ox, oy) in zip(traj.times.tolist(), traj.offsets.tolist(), strict=True):
+            knots.append([i, t, ox, oy])
+        tails.append(traj.tail_velocity.tolist())
         shape = o.shape
         if kind == "box":
             polys.append(box_envelope(shape, safety) - o0)
@@ -86,19 +80,18 @@ def movers_of(
             discs.append((i, float(c[0]), float(c[1]), shape.radius + safety))
         else:
             assert isinstance(shape, Polygon)
-            for part in _convex_pieces(shape.vertices):
-                polys.append(part - o0)
-                owners.append(i)
-    grow = safety if kind != "box" else 0.0
+            polys.append(shape.vertices - o0)
+            owners.append(i)
     offsets = np.zeros(len(polys) + 1, dtype=np.int32)
     offsets[1:] = np.cumsum([len(p) for p in polys]) if polys else []
     kernel = _kernel.Movers.build(
         len(obstacles),
-        np.asarray(pieces, dtype=np.float64).reshape(-1, 7),
+        np.asarray(knots, dtype=np.float64).reshape(-1, 4),
+        np.asarray(tails, dtype=np.float64).reshape(-1, 2),
         np.ascontiguousarray(np.vstack(polys) if polys else np.zeros((0, 2)), dtype=np.float64),
         offsets,
         np.asarray(owners, dtype=np.int32),
-        float(grow),
+        float(safety if kind != "box" else 0.0),
         np.asarray(discs, dtype=np.float64).reshape(-1, 4),
     )
     return MovingSet(tuple(o.id for o in obstacles), kernel)

@@ -262,7 +262,7 @@ class StaticMap:
         b = np.asarray(goal, dtype=np.float64) - self._origin
         extra = movers.kernel.side_step_points(self.to_map(path), 10 * self.tol)  # type: ignore[attr-defined]
         try:
-            status, rows, waits, expansions, vertices, chains = self._kernel.timed_search(
+            status, rows, waits, expansions, vertices, chains, edges = self._kernel.timed_search(
                 movers.kernel,
                 np.ascontiguousarray(local),
                 ein,
@@ -280,7 +280,12 @@ class StaticMap:
             )
         except _kernel.KernelTimeout:
             raise _timeout(budget) from None
-        stats = {"expansions": int(expansions), "graph_vertices": int(vertices), "chains": int(chains)}
+        stats = {
+            "expansions": int(expansions),
+            "graph_vertices": int(vertices),
+            "chains": int(chains),
+            "chain_searches": int(edges),
+        }
         if status == 4:
             raise NoPath("the start is inside a moving obstacle's envelope at time 0")
         if status == 3:

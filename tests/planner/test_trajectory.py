@@ -90,3 +90,13 @@ def test_the_verifier_checks_every_piece_of_a_trajectory() -> None:
     # Straight through before A arrives (A is >= 3.5 m away), or after it has left: fine.
     assert verify(env, np.array([[0.0, 5.0, 0.0], [10.0, 5.0, 10.0]])).ok
     assert verify(env, np.array([[0.0, 5.0, 0.0], [0.0, 5.0, 13.5], [10.0, 5.0, 23.5]])).ok
+
+
+def test_a_leg_too_short_to_advance_the_clock_adds_no_knot() -> None:
+    """Knot times increase strictly (the kernel relies on it), even when a path repeats a point
+    within rounding: such a leg takes no representable time."""
+    far = np.array([1000.0, 0.0])
+    path = np.array([far, far + [0.0, 4e-14], far + [1.0, 0.0]])
+    traj = Trajectory.from_path(np.zeros(2), path, 1.0)  # 4e-14 s is below half an ulp of 1000 s
+    assert (np.diff(traj.times) > 0).all()
+    assert np.allclose(traj.offsets[-1], far + [1.0, 0.0])
