@@ -15,8 +15,10 @@ kept free):
 - extremitypathfinder 2.7.2 (a third-party visibility-graph planner, benchmark dependency only) on
   the same envelope polygons, where the scene is small enough for its quadratic preparation.
 
-``--dynamic`` adds rows with moving obstacles (100 static + 10 / 50 moving) planned end to end
-by :func:`planner.plan` for both algorithms; see :func:`dynamic_rows`.
+``--dynamic`` adds the moving-obstacle table: paper-partial, paper-dynamic, scale-dyn-100 and
+generated 100 static + 50 moving, 1,000 static + 100 moving, planned end to end by
+:func:`planner.plan` (fresh and with a prepared map) beside the paper's planner; see
+:func:`dynamic_rows`.
 """
 
 from __future__ import annotations
@@ -216,27 +218,61 @@ def epf_row(name: str, m: StaticMap, env: Environment, runs: int) -> tuple[str, 
     )
 
 
-def dynamic_rows(runs: int, seed: int = 2100) -> list[str]:
-    """Hook for moving obstacles: 100 static + 10 / 50 moving, both planners end to end."""
-    out = []
-    for moving in (10, 50):
-        env = generate(100, seed + moving, moving=moving)
-        cells = []
-        for algorithm in ("visibility", "direction"):
-            times, plan = [], None
-            for _ in range(runs):
-                try:
-                    plan, dt = timed(
-                        lambda a=algorithm, e=env: planner.plan(e, algorithm=a, time_budget=30.0)
-                    )
-                except planner.PlannerError as err:
-                    plan, dt = err, math.nan
-                times.append(dt)
-            if isinstance(plan, planner.Plan):
-                cells.append(f"{algorithm}: {statistics.median(times):.1f} ms, arrival {plan.duration:.2f} s")
-            else:
-                cells.append(f"{algorithm}: {getattr(plan, 'code', 'error')}")
-        out.append(f"| 100 static + {moving} moving | " + " | ".join(cells) + " |")
+DYNAMIC_TARGETS = {"paper-partial": 5.0, "paper-dynamic": 5.0, "scale-dyn-100": 50.0}
+
+
+def dynamic_scenes(seed: int) -> list[tuple[str, Environment, float | None]]:
+    """The moving-obstacle scenes of issue 11 with their targets (ms): the shared scenarios and
+    generated 100 static + 50 moving, 1,000 static + 100 moving."""
+    import schemas
+    from schemas.convert import to_environment
+
+    out: list[tuple[str, Environment, float | None]] = []
+    for name, target in DYNAMIC_TARGETS.items():
+        out.append((name, to_environment(schemas.load_environment(EXAMPLES / f"{name}.json")), target))
+    out.append(("100 static + 50 moving", generate(100, seed + 50, moving=50), 50.0))
+    out.append(("1,000 static + 100 moving", generate(1000, seed + 100, moving=100), 500.0))
+    return out
+
+
+def dynamic_rows(runs: int, seed: int = 2100, with_direction: bool = True) -> list[str]:
+    """Earliest arrival among moving obstacles, end to end by :func:`planner.plan` (median ms):
+    ``plan`` prepares the static map too, ``prepared`` reuses one; beside it the paper's planner."""
+    out = [
+        "| scene | plan ms | prepared ms | target ms | arrival s | proven earliest | direction ms | "
+        "direction arrival s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, env, target in dynamic_scenes(seed):
+        cells: list[str] = []
+        try:
+            plan_ms = statistics.median(
+                timed(lambda e=env: planner.plan(e, time_budget=30.0))[1] for _ in range(runs)
+            )
+            prepared = planner.prepare(env)
+            result, _ = timed(lambda e=env, p=prepared: planner.plan(e, time_budget=30.0, prepared=p))
+            prep_ms = statistics.median(
+                timed(lambda e=env, p=prepared: planner.plan(e, time_budget=30.0, prepared=p))[1]
+                for _ in range(runs)
+            )
+            cells += [
+                fmt(plan_ms, 2),
+                fmt(prep_ms, 2),
+                fmt(target or math.nan, 0),
+                f"{result.duration:.3f}",
+                str(result.stats.get("proven_earliest", "–")),
+            ]
+        except planner.PlannerError as err:
+            cells += [err.code, "–", fmt(target or math.nan, 0), "–", "–"]
+        if with_direction:
+            try:
+                paper, dt = timed(lambda e=env: planner.plan(e, algorithm="direction", time_budget=30.0))
+                cells += [fmt(dt, 1), f"{paper.duration:.3f}"]
+            except planner.PlannerError as err:
+                cells += [err.code, "–"]
+        else:
+            cells += ["–", "–"]
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
     return out
 
 
@@ -327,8 +363,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         print("|---|---:|---:|---:|---|---:|---:|---|---|")
         print("\n".join(epf))
     if args.dynamic:
-        print("\n| dynamic scene | visibility | direction |\n|---|---|---|")
-        print("\n".join(dynamic_rows(max(1, min(args.runs, 3)))))
+        print("\nAmong moving obstacles (earliest arrival):\n")
+        print("\n".join(dynamic_rows(args.runs, with_direction=not args.no_direction)))
 
 
 if __name__ == "__main__":

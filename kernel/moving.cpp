@@ -320,6 +320,20 @@ Movers::Movers(int32_t count, const std::vector<Knot>& knots, const std::vector<
         extend(d.mover, {d.c.x - d.r, d.c.y - d.r}, {d.c.x + d.r, d.c.y + d.r});
         movers_[d.mover].discs.push_back(static_cast<int32_t>(k));
     }
+    for (Piece& pc : pieces_) {
+        // The box the mover sweeps on the piece (unbounded along a never-ending velocity): a leg
+        // or a point outside it meets nothing of the piece.
+        const Mover& m = movers_[pc.mover];
+        if (!(m.lo.x <= m.hi.x)) continue;
+        const double lo[2] = {m.lo.x + pc.off.x, m.lo.y + pc.off.y}, hi[2] = {m.hi.x + pc.off.x, m.hi.y + pc.off.y};
+        const double v[2] = {pc.vel.x, pc.vel.y};
+        double slo[2], shi[2];
+        for (int k = 0; k < 2; ++k) {
+            double move = std::isfinite(pc.t1) ? v[k] * (pc.t1 - pc.t0) : (v[k] > 0 ? kInf : v[k] < 0 ? -kInf : 0.0);
+            slo[k] = std::min(lo[k], lo[k] + move), shi[k] = std::max(hi[k], hi[k] + move);
+        }
+        pc.sweep_lo = {slo[0], slo[1]}, pc.sweep_hi = {shi[0], shi[1]};
+    }
     for (size_t k = 0; k < pieces_.size(); ++k) {
         Mover& m = movers_[pieces_[k].mover];
         m.pieces.push_back(static_cast<int32_t>(k));
@@ -330,6 +344,59 @@ Movers::Movers(int32_t count, const std::vector<Knot>& knots, const std::vector<
         std::sort(m.knots.begin(), m.knots.end());
         m.knots.erase(std::unique(m.knots.begin(), m.knots.end()), m.knots.end());
     }
+    build_grid();
+}
+
+void Movers::build_grid() {
+    V2 lo{kInf, kInf}, hi{-kInf, -kInf};
+    std::vector<int32_t> bounded;
+    for (size_t k = 0; k < pieces_.size(); ++k) {
+        const Piece& pc = pieces_[k];
+        bool finite = std::isfinite(pc.sweep_lo.x) && std::isfinite(pc.sweep_lo.y) && std::isfinite(pc.sweep_hi.x) &&
+                      std::isfinite(pc.sweep_hi.y);
+        if (!finite) {
+            always_.push_back(static_cast<int32_t>(k));
+            continue;
+        }
+        bounded.push_back(static_cast<int32_t>(k));
+        lo = {std::min(lo.x, pc.sweep_lo.x), std::min(lo.y, pc.sweep_lo.y)};
+        hi = {std::max(hi.x, pc.sweep_hi.x), std::max(hi.y, pc.sweep_hi.y)};
+    }
+    Grid& g = grid_;
+    if (bounded.empty()) {
+        g.start.assign(2, 0);
+        return;
+    }
+    int n = std::clamp(static_cast<int>(std::ceil(2.0 * std::sqrt(static_cast<double>(bounded.size())))), 1, 128);
+    double span = std::max(hi.x - lo.x, hi.y - lo.y);
+    g.x0 = lo.x, g.y0 = lo.y, g.cell = span > 0 ? span / n : 1.0;
+    g.nx = std::max(1, static_cast<int>(std::ceil((hi.x - lo.x) / g.cell)));
+    g.ny = std::max(1, static_cast<int>(std::ceil((hi.y - lo.y) / g.cell)));
+    g.nx = std::min(g.nx, 128), g.ny = std::min(g.ny, 128);
+    std::vector<int32_t> count(static_cast<size_t>(g.nx) * g.ny + 1, 0);
+    auto cells = [&](const Piece& pc, auto&& fn) {
+        int i0 = g.cx(pc.sweep_lo.x), i1 = g.cx(pc.sweep_hi.x), j0 = g.cy(pc.sweep_lo.y), j1 = g.cy(pc.sweep_hi.y);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) fn(j * g.nx + i);
+    };
+    for (int32_t k : bounded) cells(pieces_[k], [&](int c) { ++count[c + 1]; });
+    for (size_t c = 1; c < count.size(); ++c) count[c] += count[c - 1];
+    g.start = count;
+    g.items.assign(count.back(), 0);
+    for (int32_t k : bounded) cells(pieces_[k], [&](int c) { g.items[count[c]++] = k; });
+}
+
+void Movers::candidates(V2 lo, V2 hi, std::vector<int32_t>& out) const {
+    out.clear();
+    const Grid& g = grid_;
+    if (!g.items.empty()) {
+        int i0 = g.cx(lo.x), i1 = g.cx(hi.x), j0 = g.cy(lo.y), j1 = g.cy(hi.y);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) out.insert(out.end(), g.begin(i, j), g.end(i, j));
+    }
+    out.insert(out.end(), always_.begin(), always_.end());
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
 V2 Movers::offset_at(int32_t i, double t) const {
@@ -346,6 +413,8 @@ V2 Movers::offset_at(int32_t i, double t) const {
 }
 
 bool Movers::window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const {
+    if (box_hi.x < pc.sweep_lo.x || box_lo.x > pc.sweep_hi.x || box_hi.y < pc.sweep_lo.y || box_lo.y > pc.sweep_hi.y)
+        return false;
     const Mover& m = movers_[pc.mover];
     if (m.polys.empty() && m.discs.empty()) return false;
     double start = std::max(pc.t0, t_from);
@@ -378,7 +447,9 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
     V2 box_lo{std::min(a.x, b.x), std::min(a.y, b.y)}, box_hi{std::max(a.x, b.x), std::max(a.y, b.y)};
     const int64_t stride = static_cast<int64_t>(polys_.size() + discs_.size());
-    for (size_t pi = 0; pi < pieces_.size(); ++pi) {
+    std::vector<int32_t> near;
+    candidates(box_lo, box_hi, near);
+    for (int32_t pi : near) {
         const Piece& pc = pieces_[pi];
         double ta, tb;
         V2 off;
@@ -496,7 +567,10 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
 }
 
 void Movers::standing(V2 p, double t_from, std::vector<Interval>& out) const {
-    for (const Piece& pc : pieces_) {
+    std::vector<int32_t> near;
+    candidates(p, p, near);
+    for (int32_t pi : near) {
+        const Piece& pc = pieces_[pi];
         double ta, tb;
         V2 off;
         if (!window(pc, p, p, t_from, ta, tb, off)) continue;

@@ -38,6 +38,7 @@ struct Piece {
     int32_t mover;
     double t0, t1;
     V2 off, vel;
+    V2 sweep_lo{-kInf, -kInf}, sweep_hi{kInf, kInf};  // bounds of all the mover covers on the piece
 };
 
 // A convex polygon, counter-clockwise, with its half-planes: interior is n[k] . x < c[k].
@@ -135,6 +136,11 @@ class Movers {
     size_t part_count() const { return polys_.size() + discs_.size(); }
 
   private:
+    // Pieces whose swept box may overlap [lo, hi], in index order (a grid of the swept boxes;
+    // the pieces whose sweep is unbounded are always candidates).
+    void candidates(V2 lo, V2 hi, std::vector<int32_t>& out) const;
+    void build_grid();
+
     // Sub-interval [ta, tb] of piece k's time when its mover's bounds can overlap the box.
     bool window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const;
     void polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,
@@ -146,6 +152,8 @@ class Movers {
     std::vector<Piece> pieces_;
     std::vector<ConvexPart> polys_;
     std::vector<DiscPart> discs_;
+    Grid grid_;                    // piece ids by swept box
+    std::vector<int32_t> always_;  // pieces with an unbounded sweep
 };
 
 // Clip the convex polygon `poly` to the half-plane n . x <= c (Sutherland–Hodgman, one plane).

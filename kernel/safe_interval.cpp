@@ -42,34 +42,35 @@ class Graph {
         return safe_[i];
     }
 
+    // Candidate successors of vertex i: the standing points a segment from i is tangent to (at
+    // both ends when i is one itself), the goal and the nearest side-step points. Whether the
+    // segment is free of static obstacles is asked only when the search gets to it (free()).
     const std::vector<int32_t>& neighbours(int32_t i, Deadline& deadline) {
         if (done_[i]) return nbrs_[i];
         std::vector<int32_t>& out = nbrs_[i];
         V2 p = pts_[i];
         bool on_map = is_static(i);
-        double ti = thr(i);
         for (size_t j = 0; j < n_static_; ++j) {
             int32_t v = static_cast<int32_t>(j + 2);
             if (v == i) continue;
+            if ((j & 1023) == 0 && deadline.expired()) throw Expired{};
             V2 d = pts_[v] - p;
-            if (!tangent(j, d) || (on_map && !tangent(i - 2, d))) continue;
-            if ((j & 63) == 0 && deadline.expired()) throw Expired{};
-            if (map_.segment_free(p, pts_[v], ti, scratch_)) out.push_back(v);
+            if (tangent(j, d) && (!on_map || tangent(i - 2, d))) out.push_back(v);
         }
-        // The goal and the nearest side-step points, wherever the segment is free.
         std::vector<std::pair<double, int32_t>> extras;
         for (size_t v = 2 + n_static_; v < pts_.size(); ++v)
             if (static_cast<int32_t>(v) != i) extras.push_back({norm(pts_[v] - p), static_cast<int32_t>(v)});
         size_t keep = std::min(extras.size(), kExtraNeighbours);
         std::partial_sort(extras.begin(), extras.begin() + keep, extras.end());
-        std::vector<int32_t> more{1};
-        for (size_t k = 0; k < keep; ++k) more.push_back(extras[k].second);
-        for (int32_t v : more) {
-            if (v == i) continue;
-            if (map_.segment_free(p, pts_[v], std::min(ti, thr(v)), scratch_)) out.push_back(v);
-        }
+        if (i != 1) out.push_back(1);
+        for (size_t k = 0; k < keep; ++k) out.push_back(extras[k].second);
         done_[i] = 1;
         return out;
+    }
+
+    // Is the segment from vertex i to vertex j free of the static obstacles?
+    bool free(int32_t i, int32_t j) {
+        return map_.segment_free(pts_[i], pts_[j], std::min(thr(i), thr(j)), scratch_);
     }
 
   private:
@@ -141,6 +142,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         std::unordered_map<uint64_t, double> best;
         std::unordered_map<uint64_t, Parent> parent;
         std::unordered_set<uint64_t> closed;
+        std::unordered_set<uint64_t> blocked;  // edges a static obstacle cuts
         // Entries are states (j < 0: vertex i in interval k, reached at `t`) or edges not yet
         // evaluated (from state (i, k), expanded at `t`, to vertex j), keyed by a lower bound of
         // what they can give: an edge's chain is built and searched only when its bound comes up,
@@ -158,10 +160,14 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             uint64_t here = key(i, k);
             if (j >= 0) {
                 // Evaluate edge i -> j from state (i, k), left no earlier than `arrival`.
-                ++res.edges;
                 auto found = chain_of.find(key(i, j));
                 int32_t c;
                 if (found == chain_of.end()) {
+                    if (blocked.count(key(i, j))) continue;
+                    if (!g.free(i, j)) {
+                        blocked.insert(key(i, j));
+                        continue;
+                    }
                     c = static_cast<int32_t>(chains.size());
                     chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
                                                  &g.safe(i), &g.safe(j)));
@@ -170,6 +176,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                     c = found->second;
                 }
                 const Chain& chain = chains[c];
+                ++res.edges;
                 ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline);
                 int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
                 bool used = false;

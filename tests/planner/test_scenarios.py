@@ -64,3 +64,19 @@ def test_a_map_prepared_for_another_algorithm_is_refused() -> None:
     env = load_environment("paper-static")
     with pytest.raises(ValueError):
         planner.plan(env, algorithm="visibility", prepared=planner.prepare(env, algorithm="direction"))
+
+
+@pytest.mark.parametrize(
+    "name", [n for n in SCENARIO_NAMES if _expected(n)[0] and load_environment(n).moving_obstacles]
+)
+def test_the_default_budget_gives_the_unbounded_answer_among_movers(name: str) -> None:
+    """Issue 11: the earliest-arrival search finishes long before the default budget, so the
+    budget never changes what a robot is told; and the answer is the proven earliest over the
+    search's graph."""
+    env = load_environment(name)
+    bounded = planner.plan(env)  # the default budget (1 s)
+    unbounded = planner.plan(env, time_budget=None)
+    assert bounded.duration == unbounded.duration
+    assert bounded.waypoints.tolist() == unbounded.waypoints.tolist()
+    assert unbounded.stats["proven_earliest"] == 1
+    assert verify(env, unbounded).ok
