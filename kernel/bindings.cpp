@@ -232,16 +232,18 @@ NB_MODULE(_kernel, m) {
         .def(
             "timed_search",
             [](const detour::StaticMap& s, const detour::Movers& mv, const Points& pts, const Points& ein,
-               const Points& eout, double sx, double sy, double gx, double gy, const Points& extra, double speed,
+               const Points& eout, double sx, double sy, double gx, double gy, const Points& path, double margin, double speed,
                double tol, double upper, uint64_t max_expansions, double seconds) {
                 detour::StandingPoints sp{as_points(pts), as_points(ein), as_points(eout)};
                 if (sp.ein.size() != sp.p.size() || sp.eout.size() != sp.p.size())
                     throw std::invalid_argument("one pair of side directions per standing point");
                 if (!(speed > 0)) throw std::invalid_argument("speed must be positive");
-                detour::TimedSearchInput in{{sx, sy}, {gx, gy}, speed, tol, upper, max_expansions, as_points(extra)};
+                detour::TimedSearchInput in{{sx, sy}, {gx, gy}, speed, tol, upper, max_expansions, {}, {}};
+                std::vector<V2> line = as_points(path);
                 detour::TimedSearchResult r;
                 {
                     nb::gil_scoped_release release;
+                    in.extra = detour::side_step_points(line, mv, margin, &in.trail);
                     detour::Deadline deadline(seconds);
                     r = detour::timed_search(s, sp, mv, in, deadline);
                 }
@@ -250,9 +252,10 @@ NB_MODULE(_kernel, m) {
                 return nb::make_tuple(static_cast<int>(r.status), rows_array(r.rows), waits_array(r.waits),
                                       r.expansions, r.graph_vertices, r.chains, r.edges);
             },
-            "movers"_a, "points"_a, "ein"_a, "eout"_a, "sx"_a, "sy"_a, "gx"_a, "gy"_a, "extra"_a, "speed"_a,
+            "movers"_a, "points"_a, "ein"_a, "eout"_a, "sx"_a, "sy"_a, "gx"_a, "gy"_a, "path"_a, "margin"_a, "speed"_a,
             "tol"_a, "upper"_a, "max_expansions"_a, "seconds"_a,
-            "Earliest arrival over the standing points' graph among the movers: (status 0 found / 1 no path "
+            "Earliest arrival over the standing points' graph among the movers, with the side-step and trail "
+            "points of `path` (the static shortest path) grown by `margin`: (status 0 found / 1 no path "
             "/ 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices, chains built, "
             "chain searches).")
 ;
@@ -362,11 +365,13 @@ NB_MODULE(_kernel, m) {
         .def(
             "side_step_points",
             [](const detour::Movers& mv, const Points& path, double margin) {
-                std::vector<V2> pts = detour::side_step_points(as_points(path), mv, margin);
+                std::vector<V2> trail;
+                std::vector<V2> pts = detour::side_step_points(as_points(path), mv, margin, &trail);
+                pts.insert(pts.end(), trail.begin(), trail.end());
                 std::vector<double> flat;
                 for (V2 p : pts) flat.insert(flat.end(), {p.x, p.y});
                 size_t n = pts.size();
                 return owned(std::move(flat), {n, 2});
             },
-            "path"_a, "margin"_a, "Where a robot can step aside from the movers that meet `path`.");
+            "path"_a, "margin"_a, "Where a robot can step aside from, or wait beside, the movers that meet `path`.");
 }

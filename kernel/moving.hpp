@@ -20,6 +20,7 @@
 // departure times from s0 at full speed hit the region before s1?
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -123,6 +124,12 @@ class Movers {
     const Mover& mover(int32_t i) const { return movers_[i]; }
     // Offset of mover i at time t (its time-0 placement before 0).
     V2 offset_at(int32_t i, double t) const;
+    // The largest speed of mover i on any of its pieces (m/s).
+    double top_speed(int32_t i) const {
+        double v = 0;
+        for (int32_t k : movers_[i].pieces) v = std::max(v, norm(pieces_[k].vel));
+        return v;
+    }
 
     // Forbidden regions of the leg a -> b from t_from on.
     LegRegions leg_regions(V2 a, V2 b, double t_from) const;

@@ -14,6 +14,7 @@ namespace {
 // Side-step points offered to each expansion: the nearest ones (offering all would build a chain
 // per side-step point at every expansion).
 constexpr size_t kExtraNeighbours = 12;
+constexpr size_t kTrailNeighbours = 4;
 
 uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
 
@@ -25,6 +26,9 @@ class Graph {
         pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
         n_static_ = standing.p.size();
         for (V2 q : in.extra)
+            if (map.point_free(q, scratch_)) pts_.push_back(q);
+        n_extra_ = pts_.size() - 2 - n_static_;
+        for (V2 q : in.trail)
             if (map.point_free(q, scratch_)) pts_.push_back(q);
         size_t n = pts_.size();
         nbrs_.resize(n);
@@ -57,15 +61,22 @@ class Graph {
             V2 d = pts_[v] - p;
             if (tangent(j, d) && (!on_map || tangent(i - 2, d))) out.push_back(v);
         }
-        std::vector<std::pair<double, int32_t>> extras;
-        for (size_t v = 2 + n_static_; v < pts_.size(); ++v)
-            if (static_cast<int32_t>(v) != i) extras.push_back({norm(pts_[v] - p), static_cast<int32_t>(v)});
-        size_t keep = std::min(extras.size(), kExtraNeighbours);
-        std::partial_sort(extras.begin(), extras.begin() + keep, extras.end());
         if (i != 1) out.push_back(1);
-        for (size_t k = 0; k < keep; ++k) out.push_back(extras[k].second);
+        size_t first_trail = 2 + n_static_ + n_extra_;
+        nearest(i, 2 + n_static_, first_trail, kExtraNeighbours, out);
+        nearest(i, first_trail, pts_.size(), kTrailNeighbours, out);
         done_[i] = 1;
         return out;
+    }
+
+    // The `count` vertices of [from, to) nearest to vertex i (i aside), appended to `out`.
+    void nearest(int32_t i, size_t from, size_t to, size_t count, std::vector<int32_t>& out) const {
+        std::vector<std::pair<double, int32_t>> near;
+        for (size_t v = from; v < to; ++v)
+            if (static_cast<int32_t>(v) != i) near.push_back({norm(pts_[v] - pts_[i]), static_cast<int32_t>(v)});
+        size_t keep = std::min(near.size(), count);
+        std::partial_sort(near.begin(), near.begin() + keep, near.end());
+        for (size_t k = 0; k < keep; ++k) out.push_back(near[k].second);
     }
 
     // Is the segment from vertex i to vertex j free of the static obstacles?
@@ -102,7 +113,7 @@ class Graph {
     const Movers& movers_;
     double tol_;
     std::vector<V2> pts_;
-    size_t n_static_;
+    size_t n_static_, n_extra_ = 0;
     std::vector<std::vector<int32_t>> nbrs_;
     std::vector<uint8_t> done_;
     std::vector<double> thr_;

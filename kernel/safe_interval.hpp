@@ -8,7 +8,8 @@
 //
 // The graph: start, goal, the static map's standing points (each node circle circumscribed, so
 // the robot may stand on them) joined by free segments tangent at both ends, and side-step
-// points (timing.hpp) offered to each expansion by nearness. Optimal among plans that bend at
+// points and trail points (timing.hpp) offered to each expansion by nearness, each kind apart (so
+// the trail adds to what the side-step points offer and never crowds it out). Optimal among plans that bend at
 // those vertices and stop at chain stopping points; time-optimal planning among moving obstacles
 // is NP-hard in the plane, so no planner of this speed does better in general.
 #pragma once
@@ -31,6 +32,7 @@ struct TimedSearchInput {
     double upper = kInf;  // prune states that cannot arrive before this (a plan in hand)
     uint64_t max_expansions = 0;
     std::vector<V2> extra;  // side-step points
+    std::vector<V2> trail;  // waiting places along the movers' bands (side_step_points' trail)
 };
 
 struct TimedSearchResult {

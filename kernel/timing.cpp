@@ -268,10 +268,16 @@ std::pair<int32_t, double> timeline_conflict(const std::vector<Row>& rows, const
     return {-1, 0.0};
 }
 
-std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& movers, double margin) {
+namespace {
+constexpr double kTrailSteps = 16;
+}  // namespace
+
+std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& movers, double margin,
+                                 std::vector<V2>* trail) {
     // Per group of regions (one convex piece of an envelope on one trajectory piece): the first,
-    // middle and last instant of their union.
-    std::map<int32_t, std::vector<double>> instants;
+    // middle and last instant of their union; and, for the trail, the instants between at which
+    // the mover has moved on by about half its size (at most kTrailSteps of them per group).
+    std::map<int32_t, std::vector<double>> instants, between;
     std::map<int64_t, std::pair<int32_t, std::pair<double, double>>> spans;
     for (size_t i = 0; i + 1 < path.size(); ++i) {
         LegRegions leg = movers.leg_regions(path[i], path[i + 1], 0.0);
@@ -288,15 +294,20 @@ std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& move
         }
         for (const auto& [group, owner_span] : spans) {
             auto [lo, hi] = owner_span.second;
-            auto& v = instants[owner_span.first];
+            int32_t mover = owner_span.first;
+            auto& v = instants[mover];
             v.insert(v.end(), {lo, 0.5 * (lo + hi), hi});
+            const Mover& mv = movers.mover(mover);
+            double size = std::max(mv.hi.x - mv.lo.x, mv.hi.y - mv.lo.y);
+            double speed = movers.top_speed(mover);
+            if (!trail || !(speed > 0) || !(hi > lo)) continue;
+            double step = std::max((hi - lo) / kTrailSteps, 0.5 * size / speed);
+            auto& b = between[mover];
+            for (double t = lo + step; t < hi; t += step) b.push_back(t);
         }
     }
-    std::vector<V2> out;
-    for (auto& [mover, times] : instants) {
+    auto corners_at = [&](int32_t mover, std::vector<double>& times, std::vector<V2>& out) {
         const Mover& mv = movers.mover(mover);
-        times.push_back(0.0);
-        times.insert(times.end(), mv.knots.begin(), mv.knots.end());
         std::sort(times.begin(), times.end());
         times.erase(std::unique(times.begin(), times.end()), times.end());
         V2 lo{mv.lo.x - margin, mv.lo.y - margin}, hi{mv.hi.x + margin, mv.hi.y + margin};
@@ -306,7 +317,16 @@ std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& move
             V2 off = movers.offset_at(mover, t);
             for (V2 c : corners) out.push_back(c + off);
         }
+    };
+    std::vector<V2> out;
+    for (auto& [mover, times] : instants) {
+        const Mover& mv = movers.mover(mover);
+        times.push_back(0.0);
+        times.insert(times.end(), mv.knots.begin(), mv.knots.end());
+        corners_at(mover, times, out);
     }
+    if (trail)
+        for (auto& [mover, times] : between) corners_at(mover, times, *trail);
     return out;
 }
 

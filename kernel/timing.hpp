@@ -110,8 +110,11 @@ TuneResult tune_velocity(const std::vector<V2>& polyline, const Movers& movers, 
 std::pair<int32_t, double> timeline_conflict(const std::vector<Row>& rows, const Movers& movers);
 
 // Corners of the bounds (grown by margin) of the movers that meet `path`, at the instants they
-// meet it (start, middle and end of each region), at their knots and at time 0: where a robot can
-// step aside from an obstacle that comes along or parks on its path.
-std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& movers, double margin);
+// meet it (first, middle and last), at their knots and at time 0: where a robot can step aside
+// from an obstacle that comes along or parks on its path. `trail` (if given) gets the corners at
+// the instants between, every half of the mover's size: waiting places beside the band it sweeps,
+// as close to a narrow passage as is free.
+std::vector<V2> side_step_points(const std::vector<V2>& path, const Movers& movers, double margin,
+                                 std::vector<V2>* trail = nullptr);
 
 }  // namespace detour

@@ -260,7 +260,6 @@ class StaticMap:
         local = pts - self._origin
         a = np.asarray(start, dtype=np.float64) - self._origin
         b = np.asarray(goal, dtype=np.float64) - self._origin
-        extra = movers.kernel.side_step_points(self.to_map(path), 10 * self.tol)  # type: ignore[attr-defined]
         try:
             status, rows, waits, expansions, vertices, chains, edges = self._kernel.timed_search(
                 movers.kernel,
@@ -271,7 +270,8 @@ class StaticMap:
                 float(a[1]),
                 float(b[0]),
                 float(b[1]),
-                extra,
+                self.to_map(path),
+                10 * self.tol,
                 float(speed),
                 float(self.tol),
                 float(upper),

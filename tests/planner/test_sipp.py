@@ -130,3 +130,33 @@ def test_expansions_are_bounded() -> None:
     env = load_environment("paper-partial")
     _, _, stats = search(env)
     assert 1 <= stats["expansions"] <= MAX_EXPANSIONS
+
+
+def test_it_waits_beside_a_one_lane_corridor_while_an_obstacle_comes_the_other_way() -> None:
+    """Issue 11: a mover fills the corridor coming the other way and goes on along the robot's
+    line, so the robot must wait off its path, as close to the corridor's mouth as is free."""
+    walls = (
+        planner.Obstacle("low", planner.rectangle((4, -5), (8, -0.6))),
+        planner.Obstacle("high", planner.rectangle((4, 0.6), (8, 5))),
+    )
+    mover = planner.Obstacle(
+        "m",
+        planner.Circle(np.array([10.0, 0.0]), 0.3),
+        planner.Trajectory.from_path(np.array([10.0, 0.0]), np.array([[-3.0, 0.0]]), 1.0),
+    )
+    env = planner.Environment(
+        planner.Robot(0.2, 0.1, 1.0),
+        (0.0, 0.0),
+        (12.0, 0.0),
+        (*walls, mover),
+        planner.Workspace(-4, -5, 14, 5),
+    )
+    result = planner.plan(env, time_budget=None)
+    assert verify(env, result).ok
+    # The mover is clear of the mouth (x = 4 - 0.6) at t = 6.6 + 0.6; from there 8.6 m remain.
+    assert result.duration < 16.0
+    (wait,) = result.waits
+    assert wait.obstacle_id == "m"
+    assert 3.0 <= wait.position[0] < 4.0 and abs(wait.position[1]) >= 0.6 - 1e-6  # beside the mouth
+    paper = planner.plan(env, algorithm="direction", time_budget=None)
+    assert result.duration < paper.duration
