@@ -7,6 +7,9 @@ namespace detour {
 
 namespace {
 
+// Slower than this (m/s) is standing still (see the Movers constructor).
+constexpr double kStill = 1e-15;
+
 // Regions never reach beyond this time: a moving obstacle's window on a bounded leg is finite, so
 // this only guards the arithmetic against an overflowed bound.
 constexpr double kTimeCap = 1e12;
@@ -18,7 +21,11 @@ constexpr double kParallel = 1e-6;
 // Roots of |A + lambda B|^2 = r^2, lo <= hi; false when the line misses the circle.
 bool line_circle(V2 A, V2 B, double r, double& lo, double& hi) {
     double bb = dot(B, B);
-    if (!(bb > 0)) return false;
+    if (!(bb > 0)) {  // B is (numerically) zero: the whole line or none of it
+        if (!(dot(A, A) < r * r)) return false;
+        lo = -kInf, hi = kInf;
+        return true;
+    }
     double ab = dot(A, B);
     double disc = ab * ab - bb * (dot(A, A) - r * r);
     if (!(disc > 0)) return false;
@@ -250,14 +257,19 @@ Movers::Movers(int32_t count, const std::vector<Knot>& knots, const std::vector<
                const std::vector<int32_t>& poly_owner, double grow, std::vector<DiscPart> discs)
     : movers_(count), discs_(std::move(discs)) {
     // Trajectory pieces from the knots (each mover's in time order; after the last, its tail).
+    // A velocity component below kStill m/s moves less than 1e-8 m within the planning horizon:
+    // it is zero (its square would underflow, and the closed forms divide by it).
+    auto still = [](V2 v) {
+        return V2{std::fabs(v.x) < kStill ? 0.0 : v.x, std::fabs(v.y) < kStill ? 0.0 : v.y};
+    };
     for (size_t k = 0; k < knots.size(); ++k) {
         const Knot& a = knots[k];
         bool last = k + 1 == knots.size() || knots[k + 1].mover != a.mover;
         if (last) {
-            pieces_.push_back({a.mover, a.t, kInf, a.off, tails[a.mover]});
+            pieces_.push_back({a.mover, a.t, kInf, a.off, still(tails[a.mover])});
         } else {
             const Knot& b = knots[k + 1];
-            pieces_.push_back({a.mover, a.t, b.t, a.off, (1.0 / (b.t - a.t)) * (b.off - a.off)});
+            pieces_.push_back({a.mover, a.t, b.t, a.off, still((1.0 / (b.t - a.t)) * (b.off - a.off))});
         }
     }
     auto extend = [&](int32_t i, V2 lo, V2 hi) {
