@@ -459,7 +459,7 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
     V2 box_lo{std::min(a.x, b.x), std::min(a.y, b.y)}, box_hi{std::max(a.x, b.x), std::max(a.y, b.y)};
     const int64_t stride = static_cast<int64_t>(polys_.size() + discs_.size());
-    std::vector<int32_t> near;
+    thread_local std::vector<int32_t> near;
     candidates(box_lo, box_hi, near);
     for (int32_t pi : near) {
         const Piece& pc = pieces_[pi];
@@ -500,7 +500,9 @@ void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, 
         return;
     }
     tb = std::min(tb, kTimeCap);
-    std::vector<V2> poly, scratch;
+    // Scratch polygons, kept per thread: a search clips thousands of them.
+    thread_local std::vector<V2> poly, scratch;
+    poly.clear();
     double det = cross(w, u);  // the map (s, t) -> x is invertible when the obstacle crosses the leg
     if (std::fabs(det) > 1e-6) {
         // The preimage of the part under x = base + s u - (t - ta) w, clipped to the leg and window.
@@ -563,7 +565,8 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
         if (!(h2 > 0)) return;
         double h = std::sqrt(h2);
         // |s + along - wu (t - ta)| < h
-        std::vector<V2> poly{{0, ta}, {length, ta}, {length, tb}, {0, tb}}, scratch;
+        thread_local std::vector<V2> poly, scratch;
+        poly.assign({{0, ta}, {length, ta}, {length, tb}, {0, tb}});
         clip_convex(poly, {1, -wu}, h - along - wu * ta, scratch);
         if (poly.size() >= 3) clip_convex(poly, {-1, wu}, h + along + wu * ta, scratch);
         if (poly.size() < 3) return;
@@ -579,7 +582,7 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
 }
 
 void Movers::standing(V2 p, double t_from, std::vector<Interval>& out) const {
-    std::vector<int32_t> near;
+    thread_local std::vector<int32_t> near;
     candidates(p, p, near);
     for (int32_t pi : near) {
         const Piece& pc = pieces_[pi];

@@ -38,7 +38,8 @@ std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t
 }
 
 std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from) {
-    std::vector<Movers::Interval> raw;
+    thread_local std::vector<Movers::Interval> raw;
+    raw.clear();
     movers.standing(p, t_from, raw);
     std::vector<Window> w;
     w.reserve(raw.size());

@@ -106,7 +106,14 @@ class PlanDocument(BaseModel):
     lower_bound: float | None = Field(description="shortest static length / speed, seconds, where known")
     compute_ms: float = Field(description="planning wall time, milliseconds")
     alternatives: list[AlternativeOut]
-    stats: dict[str, int] = Field(description="search statistics (expansions, visibility checks, ...)")
+    stats: dict[str, int] = Field(
+        description=(
+            "search statistics (expansions, visibility checks, ...). Among moving obstacles, "
+            "`proven_earliest` is 1 when `duration` is the earliest arrival over the timing search's "
+            "graph and 0 when the budget stopped the search with velocity tuning's plan in hand "
+            "(`sipp_timed_out` 1): a valid plan, not proven earliest, never earlier than `lower_bound`"
+        )
+    )
     request_id: str | None = Field(None, description="echoed from the request")
 
 
