@@ -38,7 +38,7 @@ class MovingSet:
     """
 
     ids: tuple[str, ...]
-    kernel: object
+    kernel: _kernel.Movers
 
     def __len__(self) -> int:
         return len(self.ids)

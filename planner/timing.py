@@ -49,14 +49,14 @@ only then has parked for good."""
 
 def standing_intervals(p: Array, movers: MovingSet, t_from: float = 0.0) -> list[tuple[float, float, str]]:
     """Open time intervals during which standing at point ``p`` is forbidden, per obstacle."""
-    rows = movers.kernel.standing(float(p[0]), float(p[1]), float(t_from))  # type: ignore[attr-defined]
+    rows = movers.kernel.standing(float(p[0]), float(p[1]), float(t_from))
     return [(float(lo), float(hi), movers.ids[int(m)]) for lo, hi, m in rows]
 
 
 def safe_intervals(p: Array, movers: MovingSet, t_from: float = 0.0) -> list[tuple[float, float, str | None]]:
     """Closed safe intervals of standing at ``p`` from ``t_from`` on, each with the obstacle that
     ended the wait before it (``None`` for the first)."""
-    rows = movers.kernel.safe(float(p[0]), float(p[1]), float(t_from))  # type: ignore[attr-defined]
+    rows = movers.kernel.safe(float(p[0]), float(p[1]), float(t_from))
     return [(float(lo), float(hi), movers.name(b)) for lo, hi, b in rows]
 
 
@@ -106,7 +106,7 @@ def tune_velocity(
     if len(movers) == 0:
         return timed_waypoints(pts, speed), ()
     try:
-        status, rows, waits, at, by, never = movers.kernel.tune_velocity(  # type: ignore[attr-defined]
+        status, rows, waits, at, by, never = movers.kernel.tune_velocity(
             pts, float(speed), float(tol), seconds_left(budget)
         )
     except _kernel.KernelTimeout:
@@ -131,7 +131,7 @@ def timeline_conflict(waypoints: Array, movers: MovingSet) -> tuple[str, float] 
     if len(movers) == 0:
         return None
     rows = np.ascontiguousarray(waypoints, dtype=np.float64).reshape(-1, 3)
-    mover, t = movers.kernel.timeline_conflict(rows)  # type: ignore[attr-defined]
+    mover, t = movers.kernel.timeline_conflict(rows)
     return None if mover < 0 else (movers.ids[mover], float(t))
 
 

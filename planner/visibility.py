@@ -196,7 +196,7 @@ class StaticMap:
 
     def in_workspace(self, p: Array | Sequence[float]) -> bool:
         """Is ``p`` inside the workspace (within ``tol``), or is there none?"""
-        return self.workspace is None or self.workspace.contains(p, self.tol)
+        return self.workspace is None or self.workspace.contains(np.asarray(p, dtype=np.float64), self.tol)
 
     def point_free(self, p: Array | Sequence[float]) -> bool:
         """Is ``p`` at least ``safety`` from every obstacle (touching allowed) and in the workspace?"""
