@@ -9,6 +9,9 @@ from typing import Annotated
 import numpy
 from numpy.typing import NDArray
 
+F64 = NDArray[numpy.float64]
+Points = Annotated[F64, dict(shape=(None, None), order="C", device="cpu", writable=False)]
+Ints = Annotated[NDArray[numpy.int32], dict(shape=(None,), order="C", device="cpu", writable=False)]
 
 class KernelTimeout(TimeoutError):
     pass
@@ -17,93 +20,133 @@ ARC_STEP: float = 0.0346
 
 class StaticMap:
     @staticmethod
-    def build(vertices: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], offsets: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], discs: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], safety: float, tol: float, workspace: object | None, seconds: float) -> StaticMap:
+    def build(
+        vertices: Points,
+        offsets: Ints,
+        discs: Points,
+        safety: float,
+        tol: float,
+        workspace: object | None,
+        seconds: float,
+    ) -> StaticMap:
         """
         Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r).
         """
 
     @property
     def point_mode(self) -> bool: ...
-
     @property
     def need(self) -> float: ...
-
     @property
     def node_count(self) -> int: ...
-
     @property
     def feature_count(self) -> int: ...
-
     @property
     def nbytes(self) -> int:
         """Bytes the map holds."""
 
-    def nodes(self) -> tuple[NDArray[numpy.float64], NDArray[numpy.float64], NDArray[numpy.float64], NDArray[numpy.float64], NDArray[numpy.float64], NDArray[numpy.uint8]]:
+    def nodes(self) -> tuple[F64, F64, F64, F64, F64, NDArray[numpy.uint8]]:
         """
         Node circles: centres, radii, cone edge directions, cone widths, full-circle flags.
         """
 
-    def shortest_path(self, sx: float, sy: float, gx: float, gy: float, seconds: float) -> tuple[int, NDArray[numpy.float64], float, int, int, int]:
+    def shortest_path(
+        self, sx: float, sy: float, gx: float, gy: float, seconds: float
+    ) -> tuple[int, F64, float, int, int, int]:
         """
-        (status, points (k, 2), true length, expansions, pushes, segment checks); status 0 found, 1 no path, 3 start or goal outside the workspace.
+        (status, points (k, 2), true length, expansions, pushes, segment checks); status 0 found, 1 no
+        path, 3 start or goal outside the workspace.
         """
 
-    def segments_free(self, a: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], b: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], thr: float) -> NDArray[numpy.uint8]:
+    def segments_free(self, a: Points, b: Points, thr: float) -> NDArray[numpy.uint8]:
         """Is each segment a[k] b[k] free, keeping clearance thr?"""
 
-    def points_free(self, p: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]) -> NDArray[numpy.uint8]:
+    def points_free(self, p: Points) -> NDArray[numpy.uint8]:
         """Is each point outside every forbidden region and inside the workspace?"""
 
     def clearance(self, x: float, y: float, cap: float) -> float:
         """Distance from (x, y) to the nearest obstacle, at most cap."""
 
-    def timed_search(self, movers: Movers, points: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], ein: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], eout: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], sx: float, sy: float, gx: float, gy: float, path: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], margin: float, speed: float, tol: float, upper: float, max_expansions: int, seconds: float) -> tuple[int, NDArray[numpy.float64], NDArray[numpy.float64], int, int, int, int]:
+    def timed_search(
+        self,
+        movers: Movers,
+        points: Points,
+        ein: Points,
+        eout: Points,
+        sx: float,
+        sy: float,
+        gx: float,
+        gy: float,
+        path: Points,
+        margin: float,
+        speed: float,
+        tol: float,
+        upper: float,
+        max_expansions: int,
+        seconds: float,
+    ) -> tuple[int, F64, F64, int, int, int, int]:
         """
-        Earliest arrival over the standing points' graph among the movers, with the side-step and trail points of `path` (the static shortest path) grown by `margin`: (status 0 found / 1 no path / 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices, chains built, chain searches).
+        Earliest arrival over the standing points' graph among the movers, with the side-step and
+        trail points of `path` (the static shortest path) grown by `margin`: (status 0 found / 1 no
+        path / 3 capped / 4 start blocked, rows (m, 3), waits (k, 5), expansions, graph vertices,
+        chains built, chain searches).
         """
 
 class Movers:
     @staticmethod
-    def build(count: int, knots: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], tails: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], vertices: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], offsets: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], owners: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], grow: float, discs: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]) -> Movers:
+    def build(
+        count: int,
+        knots: Points,
+        tails: Points,
+        vertices: Points,
+        offsets: Ints,
+        owners: Ints,
+        grow: float,
+        discs: Points,
+    ) -> Movers:
         """
-        Movers from trajectory knots (mover, t, ox, oy; grouped by mover, times increasing from 0), tail velocities (count, 2), simple CCW polygons (concatenated, offsets, owner per polygon) grown by `grow`, and discs (mover, x, y, r).
+        Movers from trajectory knots (mover, t, ox, oy; grouped by mover, times increasing from 0),
+        tail velocities (count, 2), simple CCW polygons (concatenated, offsets, owner per polygon)
+        grown by `grow`, and discs (mover, x, y, r).
         """
 
     @property
     def count(self) -> int: ...
-
     @property
     def part_count(self) -> int: ...
-
-    def standing(self, x: float, y: float, t_from: float) -> NDArray[numpy.float64]:
+    def standing(self, x: float, y: float, t_from: float) -> F64:
         """Open intervals (lo, hi, mover) when standing at (x, y) is forbidden."""
 
-    def safe(self, x: float, y: float, t_from: float) -> NDArray[numpy.float64]:
+    def safe(self, x: float, y: float, t_from: float) -> F64:
         """Closed safe intervals (lo, hi, blame) of standing at (x, y)."""
 
-    def departures(self, ax: float, ay: float, bx: float, by: float, speed: float, t_from: float) -> NDArray[numpy.float64]:
+    def departures(self, ax: float, ay: float, bx: float, by: float, speed: float, t_from: float) -> F64:
         """
-        Merged open windows (lo, hi, mover) of departure times from a that meet a mover on the way to b at `speed`.
+        Merged open windows (lo, hi, mover) of departure times from a that meet a mover on the way to
+        b at `speed`.
         """
 
-    def regions(self, ax: float, ay: float, bx: float, by: float, t_from: float) -> NDArray[numpy.float64]:
+    def regions(self, ax: float, ay: float, bx: float, by: float, t_from: float) -> F64:
         """
-        The leg's regions as rows (mover, kind 0 polygon / 1 band / 2 ellipse, smallest arc length, first time, last time).
+        The leg's regions as rows (mover, kind 0 polygon / 1 band / 2 ellipse, smallest arc length,
+        first time, last time).
         """
 
     def offset_at(self, i: int, t: float) -> tuple[float, float]: ...
-
-    def tune_velocity(self, polyline: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], speed: float, tol: float, seconds: float) -> tuple[int, NDArray[numpy.float64], NDArray[numpy.float64], tuple[float, float], int, bool]:
+    def tune_velocity(
+        self, polyline: Points, speed: float, tol: float, seconds: float
+    ) -> tuple[int, F64, F64, tuple[float, float], int, bool]:
         """
-        (status 0 found / 1 blocked, rows (m, 3), waits (k, 5), blocked point, blocking mover, start never free).
+        (status 0 found / 1 blocked, rows (m, 3), waits (k, 5), blocked point, blocking mover, start
+        never free).
         """
 
-    def timeline_conflict(self, rows: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]) -> tuple[int, float]:
+    def timeline_conflict(self, rows: Points) -> tuple[int, float]:
         """
         (mover, time) of the first entry of timed rows into a moving envelope; mover -1: none.
         """
 
-    def side_step_points(self, path: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], margin: float) -> NDArray[numpy.float64]:
+    def side_step_points(self, path: Points, margin: float) -> F64:
         """
         Where a robot can step aside from, or wait beside, the movers that meet `path`.
         """
