@@ -31,6 +31,7 @@ __all__ = [
     "signed_area",
     "polygon_centroid",
     "ensure_ccw",
+    "ring_signed_areas",
     "point_segment_distance",
     "segment_segment_distance",
     "point_in_polygon",
@@ -105,9 +106,29 @@ def polygon_centroid(points: Array) -> Array:
 
 
 def ensure_ccw(points: Array) -> Array:
-    """``points`` in counter-clockwise order, read-only."""
-    pts = points if signed_area(points) > 0 else points[::-1]
-    return as_points(pts)
+    """A read-only float64 ``(n, 2)`` copy of ``points``, in counter-clockwise order."""
+    pts = np.array(points, dtype=np.float64).reshape(-1, 2)  # the one copy
+    if not signed_area(pts) > 0:
+        pts = pts[::-1].copy()
+    pts.setflags(write=False)
+    return pts
+
+
+def ring_signed_areas(coords: Array, counts: NDArray[np.int64]) -> Array:
+    """Signed areas of many rings stored concatenated: ``coords`` ``(N, 2)``, ring ``k`` being the
+    next ``counts[k]`` points. Each as :func:`signed_area` computes it (shifted to the ring's first
+    point), in one pass over all rings; > 0 for a counter-clockwise ring, 0 for one of < 3 points.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    if len(coords) == 0:
+        return np.zeros(len(counts))
+    ring = np.repeat(np.arange(len(counts)), counts)
+    starts = np.cumsum(counts) - counts
+    p = coords - np.repeat(coords[np.minimum(starts, len(coords) - 1)], counts, axis=0)
+    # Consecutive pairs within a ring; the closing edge adds nothing (its end is the origin).
+    terms = p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]
+    same = ring[:-1] == ring[1:]
+    return 0.5 * np.bincount(ring[:-1][same], weights=terms[same], minlength=len(counts))
 
 
 def point_segment_distance(p: Array, a: Array, b: Array) -> Array:

@@ -7,7 +7,7 @@ are stored counter-clockwise. Shapes are given where they are at time 0; a movin
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +20,7 @@ from .geometry import (
     point_segment_distance,
     polygon_centroid,
     polyline_length,
+    ring_signed_areas,
     signed_area,
 )
 from .motion import Trajectory
@@ -39,6 +40,7 @@ __all__ = [
     "Plan",
     "rectangle",
     "polygon",
+    "polygons",
 ]
 
 Point = tuple[float, float]
@@ -111,7 +113,7 @@ class Polygon:
 
     def __post_init__(self) -> None:
         # Copy, freeze and orient counter-clockwise: envelopes' outward normals rely on it.
-        object.__setattr__(self, "vertices", ensure_ccw(as_points(self.vertices)))
+        object.__setattr__(self, "vertices", ensure_ccw(self.vertices))
 
     @property
     def centroid(self) -> Array:
@@ -142,12 +144,41 @@ Shape = Circle | Polygon
 def rectangle(min_corner: Point, max_corner: Point) -> Polygon:
     """An axis-aligned rectangle as a counter-clockwise :class:`Polygon`."""
     (x0, y0), (x1, y1) = min_corner, max_corner
-    return Polygon(as_points([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), kind="rectangle")
+    return Polygon(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64), kind="rectangle")
 
 
-def polygon(points: Array | list[list[float]]) -> Polygon:
+def polygon(points: Array | Sequence[Sequence[float]]) -> Polygon:
     """A :class:`Polygon` from points in either orientation."""
-    return Polygon(ensure_ccw(as_points(points)))
+    return Polygon(np.asarray(points, dtype=np.float64))
+
+
+def polygons(rings: Sequence[Sequence[Sequence[float]]], kinds: Sequence[str]) -> list[Polygon]:
+    """Many :class:`Polygon` at once, each exactly what ``Polygon(ring, kind=kind)`` would be.
+
+    One array conversion and one orientation test for all rings together, rather than a handful of
+    numpy calls per polygon: a request's polygons are mostly a few vertices each, where numpy's
+    per-call overhead is the whole cost. The vertices of the polygons are read-only views of one
+    new array (so, as for a single polygon, a copy of the caller's values).
+
+    >>> [p.vertices.tolist() for p in polygons([[(0, 0), (0, 1), (1, 0)]], ["polygon"])]
+    [[[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]]
+    """
+    if len(kinds) != len(rings):
+        raise ValueError(f"{len(rings)} rings but {len(kinds)} kinds")
+    counts = np.fromiter((len(r) for r in rings), dtype=np.int64, count=len(rings))
+    coords = np.array([p for r in rings for p in r], dtype=np.float64).reshape(-1, 2)
+    ends = np.cumsum(counts).tolist()
+    starts = [e - c for e, c in zip(ends, counts.tolist(), strict=True)]
+    for k in np.flatnonzero(~(ring_signed_areas(coords, counts) > 0)).tolist():
+        coords[starts[k] : ends[k]] = coords[starts[k] : ends[k]][::-1].copy()
+    coords.setflags(write=False)
+    out = []
+    for s, e, kind in zip(starts, ends, kinds, strict=True):
+        shape = object.__new__(Polygon)  # already copied, oriented and frozen: skip __post_init__
+        object.__setattr__(shape, "vertices", coords[s:e])
+        object.__setattr__(shape, "kind", kind)
+        out.append(shape)
+    return out
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -254,16 +285,23 @@ class Plan:
 
     @property
     def segments(self) -> tuple[Segment, ...]:
+        rows, moves = self.rows_and_moves()
+        return tuple(
+            Segment((rows[i][0], rows[i][1]), (rows[i + 1][0], rows[i + 1][1]), rows[i][2], rows[i + 1][2], d)
+            for i, d in moves
+        )
+
+    def rows_and_moves(self) -> tuple[list[list[float]], list[tuple[int, float]]]:
+        """The waypoints as Python floats, and ``(i, length)`` of each move (from row ``i`` to
+        ``i + 1``, of non-zero length): what :attr:`segments` and a plan document are made of, with
+        one conversion from numpy for all values (a ``float()`` per value costs more)."""
         w = np.asarray(self.waypoints, dtype=np.float64)
+        rows: list[list[float]] = w.tolist()
         if len(w) < 2:
-            return ()
+            return rows, []
         lengths = np.hypot(*np.diff(w[:, :2], axis=0).T)
         moving = np.flatnonzero(lengths > 0)
-        # One conversion to Python floats for all of them (a float() per value costs more).
-        a, b, ln = w[moving].tolist(), w[moving + 1].tolist(), lengths[moving].tolist()
-        return tuple(
-            Segment((p[0], p[1]), (q[0], q[1]), p[2], q[2], d) for p, q, d in zip(a, b, ln, strict=True)
-        )
+        return rows, list(zip(moving.tolist(), lengths[moving].tolist(), strict=True))
 
     @property
     def length(self) -> float:

@@ -55,51 +55,85 @@ def to_obstacle(o: ObstacleIn, *, index: int | None = None) -> pm.Obstacle:
         A ``trajectory`` whose first point is not the shape's centroid; ``field`` is
         ``obstacles[index].motion.trajectory[0]``.
     """
-    shape: pm.Shape
     s = o.shape
-    if isinstance(s, RectangleIn):
-        shape = pm.rectangle(s.min, s.max)
-    elif isinstance(s, CircleIn):
-        shape = pm.Circle(np.asarray(s.center, dtype=np.float64), float(s.radius))
+    if isinstance(s, CircleIn):
+        shape: pm.Shape = pm.Circle(np.asarray(s.center, dtype=np.float64), float(s.radius))
     else:
-        assert isinstance(s, PolygonIn)
-        shape = pm.polygon([list(p) for p in s.points])
-    trajectory = None
-    if o.motion is not None:
-        m = o.motion
-        if isinstance(m, PathMotionIn):
-            trajectory = planner.Trajectory.from_path(
-                shape.centroid, np.asarray(m.path, dtype=np.float64), float(m.speed)
+        (shape,) = pm.polygons([_ring(s)], [s.type])
+    return _with_motion(o, shape, index)
+
+
+def _ring(shape: RectangleIn | PolygonIn) -> Sequence[Sequence[float]]:
+    """The vertices of a polygonal wire shape (a rectangle's counter-clockwise from its minimum)."""
+    if isinstance(shape, RectangleIn):
+        (x0, y0), (x1, y1) = shape.min, shape.max
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+    return shape.points
+
+
+def _with_motion(o: ObstacleIn, shape: pm.Shape, index: int | None) -> pm.Obstacle:
+    """The planner obstacle of ``o`` with its ``shape`` built: a trajectory from its motion."""
+    if o.motion is None:
+        return pm.Obstacle(o.id, shape)
+    m = o.motion
+    trajectory: planner.Trajectory
+    if isinstance(m, PathMotionIn):
+        trajectory = planner.Trajectory.from_path(
+            shape.centroid, np.asarray(m.path, dtype=np.float64), float(m.speed)
+        )
+    elif isinstance(m, TrajectoryMotionIn):
+        try:
+            trajectory = planner.Trajectory.from_waypoints(
+                shape.centroid, np.asarray(m.trajectory, dtype=np.float64)
             )
-        elif isinstance(m, TrajectoryMotionIn):
-            try:
-                trajectory = planner.Trajectory.from_waypoints(
-                    shape.centroid, np.asarray(m.trajectory, dtype=np.float64)
-                )
-            except planner.InvalidEnvironment as exc:
-                where = f"obstacles[{index}].motion" if index is not None else "motion"
-                raise planner.InvalidEnvironment(
-                    f"obstacle {o.id!r}: {exc.message}",
-                    obstacle_id=o.id,
-                    field=f"{where}.{exc.field}" if exc.field else where,
-                ) from None
-        else:
-            trajectory = planner.Trajectory.from_velocity(m.velocity, m.until)
+        except planner.InvalidEnvironment as exc:
+            where = f"obstacles[{index}].motion" if index is not None else "motion"
+            raise planner.InvalidEnvironment(
+                f"obstacle {o.id!r}: {exc.message}",
+                obstacle_id=o.id,
+                field=f"{where}.{exc.field}" if exc.field else where,
+            ) from None
+    else:
+        trajectory = planner.Trajectory.from_velocity(m.velocity, m.until)
     return pm.Obstacle(o.id, shape, trajectory)
 
 
 def to_environment(env: EnvironmentIn) -> pm.Environment:
-    """A planner :class:`~planner.model.Environment` from a validated wire model."""
+    """A planner :class:`~planner.model.Environment` from a validated wire model.
+
+    The shapes are built together (:func:`planner.model.polygons`): one array conversion for all
+    polygons and rectangles, not one per obstacle. Obstacles keep their order.
+    """
     ws = None
     if env.workspace is not None:
         ws = pm.Workspace(
             env.workspace.min[0], env.workspace.min[1], env.workspace.max[0], env.workspace.max[1]
         )
+    shapes: list[pm.Shape | None] = []
+    rings: list[Sequence[Sequence[float]]] = []
+    kinds: list[str] = []
+    at: list[int] = []
+    for i, o in enumerate(env.obstacles):
+        s = o.shape
+        if isinstance(s, CircleIn):
+            shapes.append(pm.Circle(np.asarray(s.center, dtype=np.float64), float(s.radius)))
+        else:
+            shapes.append(None)
+            rings.append(_ring(s))
+            kinds.append(s.type)
+            at.append(i)
+    if rings:
+        for i, built in zip(at, pm.polygons(rings, kinds), strict=True):
+            shapes[i] = built
+    obstacles = []
+    for i, (o, shape) in enumerate(zip(env.obstacles, shapes, strict=True)):
+        assert shape is not None
+        obstacles.append(pm.Obstacle(o.id, shape) if o.motion is None else _with_motion(o, shape, i))
     return pm.Environment(
         robot=pm.Robot(env.robot.radius, env.robot.clearance, env.robot.speed),
         start=(float(env.start[0]), float(env.start[1])),
         goal=(float(env.goal[0]), float(env.goal[1])),
-        obstacles=tuple(to_obstacle(o, index=i) for i, o in enumerate(env.obstacles)),
+        obstacles=tuple(obstacles),
         workspace=ws,
     )
 
@@ -146,23 +180,27 @@ def _pt(p: Any) -> list[float]:
 
 
 def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, Any]:
-    """The response document of a plan (``status: "ok"``), as plain JSON-able values."""
+    """The response document of a plan (``status: "ok"``), as plain JSON-able values.
+
+    Built from the waypoints' Python floats in one pass (:meth:`planner.model.Plan.rows_and_moves`),
+    without a :class:`~planner.model.Segment` object per move: a plan around curved envelopes has
+    dozens of short moves.
+    """
+    rows, moves = plan.rows_and_moves()
     doc: dict[str, Any] = {
         "status": "ok",
         "algorithm": plan.algorithm,
         "envelope": plan.envelope,
-        "waypoints": [
-            {"x": x, "y": y, "t": t} for x, y, t in np.asarray(plan.waypoints, dtype=float).tolist()
-        ],
+        "waypoints": [{"x": x, "y": y, "t": t} for x, y, t in rows],
         "segments": [
             {
-                "start": list(s.start),
-                "end": list(s.end),
-                "t_start": s.t_start,
-                "t_end": s.t_end,
-                "length": s.length,
+                "start": rows[i][:2],
+                "end": rows[i + 1][:2],
+                "t_start": rows[i][2],
+                "t_end": rows[i + 1][2],
+                "length": d,
             }
-            for s in plan.segments
+            for i, d in moves
         ],
         "waits": [
             {
@@ -174,7 +212,7 @@ def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, 
             for w in plan.waits
         ],
         "length": float(plan.length),
-        "duration": float(plan.duration),
+        "duration": rows[-1][2] if rows else 0.0,
         "lower_bound": None if plan.lower_bound is None else float(plan.lower_bound),
         "compute_ms": float(plan.compute_ms),
         "alternatives": [

@@ -29,11 +29,13 @@ from planner.geometry import (
     polygon_centroid,
     polyline_length,
     ray_crossings,
+    ring_signed_areas,
     segment_hits_polygon,
     segment_segment_distance,
     signed_area,
     tolerance,
 )
+from planner.model import Polygon, polygons
 
 TOL = 1e-9
 
@@ -400,3 +402,47 @@ def test_signed_area_keeps_precision_far_from_the_origin() -> None:
     assert signed_area(tiny[::-1]) == pytest.approx(-1e-6, rel=1e-6)
     assert signed_area(ensure_ccw(tiny[::-1])) > 0
     assert signed_area(np.empty((0, 2))) == 0.0
+
+
+rings = st.lists(
+    st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=0, max_size=12),
+    min_size=0,
+    max_size=8,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(rings)
+def test_ring_signed_areas_are_signed_area_of_each_ring(values: list[list[tuple[float, float]]]) -> None:
+    counts = np.array([len(r) for r in values], dtype=np.int64)
+    coords = np.array([p for r in values for p in r], dtype=np.float64).reshape(-1, 2)
+    areas = ring_signed_areas(coords, counts)
+    assert areas.shape == (len(values),)
+    for ring, area in zip(values, areas.tolist(), strict=True):
+        expected = signed_area(np.array(ring, dtype=np.float64).reshape(-1, 2))
+        assert area == pytest.approx(expected, rel=1e-12, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(rings.filter(lambda rs: all(len(r) >= 3 for r in rs)))
+def test_polygons_builds_what_polygon_builds(values: list[list[tuple[float, float]]]) -> None:
+    """Same vertices, orientation and kind, read-only, and a copy of the caller's values.
+
+    A ring whose area is at rounding level has no orientation to speak of (the two sum the same
+    terms in another order): there only the vertices must agree, in either order.
+    """
+    kinds = ["rectangle" if k % 2 else "polygon" for k in range(len(values))]
+    built = polygons(values, kinds)
+    assert len(built) == len(values)
+    for shape, ring, kind in zip(built, values, kinds, strict=True):
+        one = Polygon(np.array(ring, dtype=np.float64), kind=kind)
+        assert shape.kind == kind
+        assert not shape.vertices.flags.writeable
+        if abs(signed_area(one.vertices)) > 1e-6:
+            assert np.array_equal(shape.vertices, one.vertices)
+        else:
+            assert np.array_equal(shape.vertices, one.vertices) or np.array_equal(
+                shape.vertices, one.vertices[::-1]
+            )
+    with pytest.raises(ValueError, match="kinds"):
+        polygons(values, [*kinds, "polygon"])

@@ -42,6 +42,17 @@ def test_plan_document_is_a_valid_plan_document_of_plain_values() -> None:
     json.dumps(doc, allow_nan=False)
 
 
+def test_plan_document_segments_are_the_plans_segments() -> None:
+    plan = _plan()
+    doc = plan_document(plan)
+    assert doc["segments"] == [
+        {"start": [*s.start], "end": [*s.end], "t_start": s.t_start, "t_end": s.t_end, "length": s.length}
+        for s in plan.segments
+    ]
+    assert doc["waypoints"] == [{"x": x, "y": y, "t": t} for x, y, t in plan.waypoints.tolist()]
+    assert (doc["length"], doc["duration"]) == (plan.length, plan.duration)
+
+
 def test_request_id_is_left_out_when_there_is_none() -> None:
     assert "request_id" not in plan_document(_plan())
 
