@@ -15,7 +15,7 @@ import dataclasses
 import time
 
 from .budget import Budget
-from .checks import check_environment
+from .checks import StaticShapes, check_environment
 from .errors import (
     BudgetExceeded,
     GoalBlocked,
@@ -102,6 +102,9 @@ class Prepared:
     static_map: object
     origin: tuple[float, float] = (0.0, 0.0)
     """The local frame the map was prepared in (:func:`planner.frame.frame_origin`)."""
+    static_shapes: StaticShapes | None = None
+    """The static obstacles as :func:`planner.checks.check_environment` checked them, so that each
+    query checks only what it adds (the start and goal, the moving obstacles)."""
 
 
 def _as_planned(env: Environment, algorithm: str) -> Environment:
@@ -163,13 +166,13 @@ def prepare(
         Preparing took longer than ``time_budget`` seconds.
     """
     algorithm, envelope = _names(algorithm, envelope)
-    check_environment(env)
+    shapes = check_environment(env)
     origin = frame_origin(env)
     env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
         from .direction import prepare_direction
 
-        return Prepared(algorithm, envelope, prepare_direction(env), origin)
+        return Prepared(algorithm, envelope, prepare_direction(env), origin, shapes)
     from .visibility import prepare as prepare_visibility
 
     static_map = prepare_visibility(
@@ -179,7 +182,7 @@ def prepare(
         workspace=env.workspace,
         budget=Budget(time_budget),
     )
-    return Prepared(algorithm, envelope, static_map, origin)
+    return Prepared(algorithm, envelope, static_map, origin, shapes)
 
 
 def plan(
@@ -225,7 +228,9 @@ def plan(
         raise ValueError(
             f"prepared for {prepared.algorithm}/{prepared.envelope}, asked for {algorithm}/{envelope}"
         )
-    check_environment(env)
+    # A prepared map's static shapes were checked when it was prepared (the caller vouches that
+    # the static part is the same), so only what this query adds is checked again.
+    check_environment(env, static=prepared.static_shapes if prepared is not None else None)
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
     # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.

@@ -20,26 +20,58 @@ a vertex is not blocked.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from .errors import GoalBlocked, InvalidEnvironment, StartBlocked
 from .geometry import TOUCH_TOL
-from .model import Circle, Environment, Obstacle, Polygon
+from .model import Circle, Environment, Obstacle
 
-__all__ = ["check_environment"]
+__all__ = ["StaticShapes", "check_environment"]
 
 
 def _how_far(signed: float) -> str:
     return f"{signed:.6g} m from" if signed >= 0 else f"{-signed:.6g} m deep inside"
 
 
-def check_environment(env: Environment) -> None:
-    """Raise the first problem found in ``env``; return ``None`` when it can be planned in.
+@dataclass(frozen=True, slots=True, eq=False)
+class StaticShapes:
+    """The static obstacles of an environment as :func:`check_environment` found them valid, with
+    their GEOS geometries built: what it needs of them again for each query sharing the static part.
+
+    ``kinds`` has ``"polygon"`` or ``"circle"`` for each static obstacle, in order; ``rings`` and
+    ``boundaries`` are the polygons' (shapely arrays, in order). Circles need nothing built.
+    """
+
+    kinds: tuple[str, ...]
+    rings: NDArray[np.object_]
+    boundaries: NDArray[np.object_]
+
+    @property
+    def nbytes(self) -> int:
+        """An estimate of the memory held: each coordinate twice (ring and boundary), plus a few
+        hundred bytes per GEOS geometry."""
+        vertices = int(shapely.get_num_coordinates(self.rings).sum()) if len(self.rings) else 0
+        return 2 * 16 * vertices + 400 * len(self.rings) + 8 * len(self.kinds)
+
+
+def check_environment(env: Environment, *, static: StaticShapes | None = None) -> StaticShapes:
+    """Raise the first problem found in ``env``; when it can be planned in, return its static shapes.
+
+    ``static`` is what this function returned for an environment with the same static part (kept
+    with a prepared map, :class:`planner.Prepared`; the caller vouches that the static part is the
+    same): those shapes are then not checked or built again. The workspace, the moving obstacles
+    and the start and goal are checked always. The first problem is the same either way, since an
+    environment whose static shapes have one never returns them.
 
     Raises
     ------
     InvalidEnvironment, StartBlocked, GoalBlocked
+    ValueError
+        ``static`` has another number or kind of static obstacles than ``env``.
     """
     robot = env.robot
     if not (robot.radius >= 0 and robot.clearance >= 0 and robot.speed > 0):
@@ -51,65 +83,67 @@ def check_environment(env: Environment) -> None:
         for name, p in (("start", env.start), ("goal", env.goal)):
             if not ws.contains(p):
                 raise InvalidEnvironment(f"{name} {p} lies outside the workspace", field=name, point=p)
-    polygons = [(i, o) for i, o in enumerate(env.obstacles) if isinstance(o.shape, Polygon)]
-    circles = [(i, o) for i, o in enumerate(env.obstacles) if isinstance(o.shape, Circle)]
-    rings = None
-    if polygons:
-        # One vectorised GEOS call for all polygons: per-obstacle shapely objects cost ~0.1 ms each.
-        coords = np.vstack([o.shape.vertices for _, o in polygons])
-        counts = np.array([len(o.shape.vertices) for _, o in polygons])
-        index = np.repeat(np.arange(len(polygons)), counts)
-        _check_distinct_vertices(polygons, coords, counts)
-        rings = shapely.polygons(shapely.linearrings(coords, indices=index))
-        bad = ~shapely.is_valid(rings) | (shapely.area(rings) <= 0)
-        if bad.any():
-            k = int(np.argmax(bad))
-            i, obstacle = polygons[k]
-            raise InvalidEnvironment(
-                f"obstacle {obstacle.id!r} is not a simple polygon ({shapely.is_valid_reason(rings[k])})",
-                obstacle_id=obstacle.id,
-                field=f"obstacles[{i}].shape.points",
-            )
+    polygons: list[tuple[int, Obstacle]] = []
+    circles: list[tuple[int, Obstacle]] = []
+    for i, o in enumerate(env.obstacles):
+        (circles if isinstance(o.shape, Circle) else polygons).append((i, o))
+    if static is None:
+        rings = _check_polygons(polygons)
+        _check_circles(circles)
+        boundaries = shapely.boundary(rings)
+        still = np.array([o.trajectory is None for _, o in polygons], dtype=bool)
+        static = StaticShapes(_static_kinds(env), rings[still], boundaries[still])
+    else:
+        if _static_kinds(env) != static.kinds:
+            raise ValueError("the static shapes given are not those of this environment's static part")
+        moving = [k for k, (_, o) in enumerate(polygons) if o.trajectory is not None]
+        rings = np.empty(len(polygons), dtype=object)
+        boundaries = np.empty(len(polygons), dtype=object)
+        still = np.ones(len(polygons), dtype=bool)
+        still[moving] = False
+        rings[still], boundaries[still] = static.rings, static.boundaries
+        if moving:
+            rings[moving] = _check_polygons([polygons[k] for k in moving])
+            boundaries[moving] = shapely.boundary(rings[moving])
+        _check_circles([(i, o) for i, o in circles if o.trajectory is not None])
+    if env.obstacles:
+        _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries))
+    return static
+
+
+def _static_kinds(env: Environment) -> tuple[str, ...]:
+    return tuple("circle" if isinstance(o.shape, Circle) else "polygon" for o in env.static_obstacles)
+
+
+def _check_circles(circles: list[tuple[int, Obstacle]]) -> None:
     for i, obstacle in circles:
+        assert isinstance(obstacle.shape, Circle)
         if not obstacle.shape.radius > 0:
             raise InvalidEnvironment(
                 f"obstacle {obstacle.id!r} has a non-positive radius",
                 obstacle_id=obstacle.id,
                 field=f"obstacles[{i}].shape.radius",
             )
+
+
+def _check_ends(env: Environment, distances: NDArray[np.float64]) -> None:
+    """Raise for the first obstacle the start is too close to, then for the goal's (static ones)."""
+    robot = env.robot
     limit = robot.safety - TOUCH_TOL
-    distances = np.empty((len(env.obstacles), 2))
-    points = shapely.points([env.start, env.goal])
-    # Signed distances: outside, the distance; inside, minus the distance to the boundary.
-    if polygons:
-        idx = [i for i, _ in polygons]
-        assert rings is not None
-        depth = shapely.distance(shapely.boundary(rings)[:, None], points[None, :])
-        inside = shapely.contains_xy(
-            rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
+    blocked = np.flatnonzero(distances[:, 0] < limit)
+    if len(blocked):
+        k = int(blocked[0])
+        obstacle, d = env.obstacles[k], float(distances[k, 0])
+        raise StartBlocked(
+            f"start is {_how_far(d)} obstacle {obstacle.id!r}, closer than "
+            f"radius + clearance = {robot.safety:g} m",
+            obstacle_id=obstacle.id,
+            point=env.start,
+            field="start",
         )
-        distances[idx] = np.where(inside, -depth, depth)
-    if circles:
-        idx = [i for i, _ in circles]
-        centres = np.array([o.shape.center for _, o in circles])
-        radii = np.array([o.shape.radius for _, o in circles])
-        ends = np.array([env.start, env.goal], dtype=np.float64)
-        distances[idx] = (
-            np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]
-        )
-    for k, obstacle in enumerate(env.obstacles):
-        d = float(distances[k, 0])
-        if d < limit:
-            raise StartBlocked(
-                f"start is {_how_far(d)} obstacle {obstacle.id!r}, closer than "
-                f"radius + clearance = {robot.safety:g} m",
-                obstacle_id=obstacle.id,
-                point=env.start,
-                field="start",
-            )
-    for k, obstacle in enumerate(env.obstacles):
-        d = float(distances[k, 1])
-        if d < limit and not obstacle.is_moving:
+    for k in np.flatnonzero(distances[:, 1] < limit).tolist():
+        obstacle, d = env.obstacles[k], float(distances[k, 1])
+        if not obstacle.is_moving:
             raise GoalBlocked(
                 f"goal is {_how_far(d)} obstacle {obstacle.id!r}, closer than "
                 f"radius + clearance = {robot.safety:g} m",
@@ -117,6 +151,58 @@ def check_environment(env: Environment) -> None:
                 point=env.goal,
                 field="goal",
             )
+
+
+def _check_polygons(polygons: list[tuple[int, Obstacle]]) -> NDArray[np.object_]:
+    """Raise for the first polygon that repeats a vertex, is not simple or has no area; else
+    return them as GEOS polygons (a shapely array, in order)."""
+    if not polygons:
+        return np.empty(0, dtype=object)
+    vertices = [o.shape.vertices for _, o in polygons]
+    counts = np.fromiter((len(v) for v in vertices), dtype=np.int64, count=len(vertices))
+    coords = np.concatenate(vertices)
+    _check_distinct_vertices(polygons, coords, counts)
+    # One vectorised GEOS call for all polygons: per-obstacle shapely objects cost ~0.1 ms each.
+    index = np.repeat(np.arange(len(polygons)), counts)
+    rings = shapely.polygons(shapely.linearrings(coords, indices=index))
+    bad = ~shapely.is_valid(rings) | (shapely.area(rings) <= 0)
+    if bad.any():
+        k = int(np.argmax(bad))
+        i, obstacle = polygons[k]
+        raise InvalidEnvironment(
+            f"obstacle {obstacle.id!r} is not a simple polygon ({shapely.is_valid_reason(rings[k])})",
+            obstacle_id=obstacle.id,
+            field=f"obstacles[{i}].shape.points",
+        )
+    return np.asarray(rings, dtype=object)
+
+
+def _signed_distances(
+    env: Environment,
+    polygons: list[tuple[int, Obstacle]],
+    circles: list[tuple[int, Obstacle]],
+    rings: NDArray[np.object_],
+    boundaries: NDArray[np.object_],
+) -> NDArray[np.float64]:
+    """``(len(env.obstacles), 2)``: the signed distance of the start and the goal to each obstacle
+    (outside, the distance; inside, minus the distance to the boundary); ``rings`` and
+    ``boundaries`` are the ``polygons``' GEOS geometries."""
+    distances = np.empty((len(env.obstacles), 2))
+    if polygons:
+        points = shapely.points([env.start, env.goal])
+        depth = shapely.distance(boundaries[:, None], points[None, :])
+        inside = shapely.contains_xy(
+            rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
+        )
+        distances[[i for i, _ in polygons]] = np.where(inside, -depth, depth)
+    if circles:
+        centres = np.array([o.shape.center for _, o in circles])
+        radii = np.array([o.shape.radius for _, o in circles])
+        ends = np.array([env.start, env.goal], dtype=np.float64)
+        distances[[i for i, _ in circles]] = (
+            np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]
+        )
+    return distances
 
 
 def _check_distinct_vertices(

@@ -1,0 +1,120 @@
+"""Specification of :func:`planner.checks.check_environment` with and without a prepared map's
+static shapes: a query that shares a prepared map is held to exactly the rules of one that does not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import planner
+from planner import Circle, Environment, Obstacle, PlannerError, Trajectory, polygon
+from planner.checks import StaticShapes, check_environment
+from tests.scenarios import SCENARIO_NAMES, load_environment
+
+from .strategies import HEIGHT, WIDTH, environments
+
+
+def _outcome(env: Environment, static: StaticShapes | None = None) -> tuple[str, ...] | None:
+    """``None`` when ``env`` passes; else the error's class, message, obstacle, field and point."""
+    try:
+        check_environment(env, static=static)
+    except PlannerError as exc:
+        return (type(exc).__name__, exc.message, str(exc.obstacle_id), str(exc.field), str(exc.point))
+    return None
+
+
+def _valid_shapes(env: Environment) -> StaticShapes | None:
+    """The static shapes of ``env``'s static part, as a prepared map keeps them (``None`` when
+    the static part itself is invalid: no map is prepared from it)."""
+    try:
+        return check_environment(dataclasses.replace(env, obstacles=env.static_obstacles))
+    except planner.InvalidEnvironment:
+        return None
+    except (planner.StartBlocked, planner.GoalBlocked):
+        # the shapes are valid; only this start or goal is not: check them from a free spot
+        far = (1e6, 1e6)
+        return check_environment(
+            dataclasses.replace(env, obstacles=env.static_obstacles, start=far, goal=far, workspace=None)
+        )
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_each_scenario_is_judged_alike_with_its_static_shapes(name: str) -> None:
+    env = load_environment(name)
+    shapes_ = _valid_shapes(env)
+    if shapes_ is None:
+        pytest.skip("the scenario's static part is invalid: nothing is prepared from it")
+    assert _outcome(env, shapes_) == _outcome(env)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    environments(max_static=5, max_moving=3),
+    st.floats(0.0, WIDTH),
+    st.floats(0.0, HEIGHT),
+    st.floats(0.0, WIDTH),
+    st.floats(0.0, HEIGHT),
+)
+def test_any_start_and_goal_are_judged_alike_with_the_static_shapes(
+    env: Environment, sx: float, sy: float, gx: float, gy: float
+) -> None:
+    """Blocked starts and goals (static and moving obstacles) come out the same, to the message."""
+    shapes_ = _valid_shapes(env)
+    assert shapes_ is not None
+    query = dataclasses.replace(env, start=(sx, sy), goal=(gx, gy))
+    assert _outcome(query, shapes_) == _outcome(query)
+
+
+@settings(max_examples=60, deadline=None)
+@given(environments(max_static=4, max_moving=0), st.integers(0, 4))
+def test_a_bad_moving_polygon_is_still_refused_with_the_static_shapes(env: Environment, at: int) -> None:
+    """The moving obstacles a query adds are checked in full; the first bad one is named."""
+    shapes_ = _valid_shapes(env)
+    assert shapes_ is not None
+    closed = polygon([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0]])  # last point repeats the first
+    bowtie = polygon([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    drift = Trajectory.from_velocity((1.0, 0.0), None)
+    moving = [Obstacle(f"m{k}", bad, drift) for k, bad in enumerate((closed, bowtie))]
+    obstacles = list(env.obstacles)
+    for m in moving:
+        obstacles.insert(min(at, len(obstacles)), m)
+    query = dataclasses.replace(env, obstacles=tuple(obstacles))
+    outcome = _outcome(query, shapes_)
+    assert outcome == _outcome(query)
+    assert outcome is not None and outcome[0] == "InvalidEnvironment" and outcome[3].endswith(".shape.points")
+
+
+def test_static_shapes_of_another_static_part_are_refused() -> None:
+    env = load_environment("paper-static")
+    shapes_ = check_environment(env)
+    other = dataclasses.replace(env, obstacles=env.obstacles[1:])
+    with pytest.raises(ValueError, match="not those of this environment"):
+        check_environment(other, static=shapes_)
+    moved = dataclasses.replace(
+        env, obstacles=(Obstacle("c", Circle(np.array([1.0, 10.0]), 0.2)), *env.obstacles[1:])
+    )
+    with pytest.raises(ValueError, match="not those of this environment"):
+        check_environment(moved, static=shapes_)
+
+
+def test_a_prepared_map_keeps_its_static_shapes_and_plans_as_without() -> None:
+    env = load_environment("paper-static")
+    prepared = planner.prepare(env)
+    assert prepared.static_shapes is not None
+    assert prepared.static_shapes.kinds == tuple(
+        "circle" if isinstance(o.shape, Circle) else "polygon" for o in env.static_obstacles
+    )
+    assert prepared.static_shapes.nbytes > 0
+    blocked = dataclasses.replace(env, start=(11.2, 5.0))  # the centre of the pillar
+    with pytest.raises(planner.StartBlocked) as with_map:
+        planner.plan(blocked, prepared=prepared)
+    with pytest.raises(planner.StartBlocked) as without:
+        planner.plan(blocked)
+    assert (with_map.value.message, with_map.value.obstacle_id) == (without.value.message, "pillar")
+    a, b = planner.plan(env, prepared=prepared), planner.plan(env)
+    assert np.array_equal(a.waypoints, b.waypoints)
