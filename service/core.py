@@ -8,6 +8,7 @@ table (:mod:`service.errors`).
 Layers, outermost first::
 
     handle_plan_bytes / handle_batch_bytes   bytes -> (status, bytes)      the Zenoh payload path
+    handle_plan_payload                      bytes -> Outcome              HTTP's /v1/plan, and the above
     handle_plan_object / handle_batch        JSON value -> Outcome         batch items, the CLI
     handle_plan                              validated PlanRequest -> Outcome   HTTP after FastAPI
 
@@ -47,6 +48,7 @@ __all__ = [
     "PlanObserver",
     "handle_plan",
     "handle_plan_object",
+    "handle_plan_payload",
     "handle_plan_bytes",
     "handle_batch",
     "handle_batch_bytes",
@@ -284,17 +286,37 @@ def _parse_as_http(payload: bytes) -> Any:
         raise MalformedBody("the body could not be parsed as JSON") from None
 
 
+def handle_plan_payload(
+    payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> Outcome:
+    """Parse, validate and plan a raw request body: the path of both transports.
+
+    A valid body is parsed and validated in one step, in Rust (``model_validate_json``: about a
+    third of the standard library's parser followed by validation of its Python objects). Any
+    failure takes the path of :func:`handle_plan_object` again, which words every error exactly as
+    FastAPI does; so the fast step changes how quickly a valid body is read, never what any body is
+    answered (both steps refuse and accept the same bodies: the test suite holds them to it).
+    """
+    settings = settings or get_settings()
+    if len(payload) <= settings.max_body_bytes:
+        try:
+            request = PlanRequest.model_validate_json(payload)
+        except ValidationError:
+            pass  # worded below, as HTTP has always worded it
+        else:
+            return handle_plan(request, settings=settings, observer=observer)
+    try:
+        obj = _parse(payload, settings)
+    except Exception as exc:
+        return Outcome(*error_outcome(exc))
+    return handle_plan_object(obj, settings=settings, observer=observer)
+
+
 def handle_plan_bytes(
     payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
 ) -> tuple[int, bytes]:
     """The pure ``bytes -> bytes`` step of a message transport: parse, validate, plan, serialise."""
-    settings = settings or get_settings()
-    try:
-        obj = _parse(payload, settings)
-    except Exception as exc:
-        status, document = error_outcome(exc)
-        return status, dump_document(document)
-    outcome = handle_plan_object(obj, settings=settings, observer=observer)
+    outcome = handle_plan_payload(payload, settings=settings, observer=observer)
     return outcome.status, dump_document(outcome.document)
 
 

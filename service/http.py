@@ -1,9 +1,10 @@
 """The HTTP transport: FastAPI routes over :mod:`service.core`.
 
 ``POST /v1/plan`` and ``POST /v1/plan/batch`` (bearer token when configured), ``GET /healthz``,
-``/readyz`` and ``/metrics`` (always open). The planning endpoints are the only plain ``def`` ones:
-FastAPI runs them in its thread pool (``planning_threads`` per process, see :mod:`service.app`), so
-a plan never blocks the event loop and one slow plan does not stall the fast ones.
+``/readyz`` and ``/metrics`` (always open). Planning runs in the thread pool (``planning_threads``
+per process, see :mod:`service.app`): ``/v1/plan`` hands its raw body there itself (the core parses
+and validates it, as for Zenoh), the batch is a plain ``def`` FastAPI runs there. So a plan never
+blocks the event loop and one slow plan does not stall the fast ones.
 
 Endpoints return a ready :class:`~starlette.responses.Response` with the document serialised once
 by :func:`service.core.dump_document`; ``response_model``/``responses`` are there for OpenAPI, not
@@ -11,17 +12,19 @@ to validate each response again (the test suite and the fuzzer check the documen
 """
 
 # No ``from __future__ import annotations`` here: FastAPI reads the endpoints' annotations at run
-# time, and ``plan``'s refers to a local of ``build_router``.
+# time.
+import functools
 import hmac
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Annotated, Any
 
-from fastapi import APIRouter, Body, Depends, Request, Response
+import anyio.to_thread
+from fastapi import APIRouter, Depends, Request, Response
 from fastapi.openapi.models import Example
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from schemas.environment import BatchRequest, PlanRequest
+from schemas.environment import BatchRequest
 from schemas.plan import BatchDocument, HealthDocument, PlanResponse, ReadyDocument
 
 from . import core
@@ -32,7 +35,14 @@ from .settings import Settings
 if TYPE_CHECKING:
     from .zenoh_adapter import ZenohAdapter
 
-__all__ = ["ServiceState", "Readiness", "build_router", "document_response", "service_state"]
+__all__ = [
+    "ServiceState",
+    "Readiness",
+    "build_router",
+    "document_response",
+    "request_body",
+    "service_state",
+]
 
 
 @dataclass
@@ -83,11 +93,20 @@ async def require_token(
         raise Unauthorized("this server needs 'Authorization: Bearer <token>'")
 
 
+def request_body(model: str, examples: Mapping[str, Example] | None = None) -> dict[str, Any]:
+    """The OpenAPI ``requestBody`` of an endpoint that reads its JSON body itself: the components
+    schema ``model`` (registered by another route that takes it as a FastAPI body parameter, as
+    ``POST /v1/plan.svg`` takes :class:`~schemas.environment.PlanRequest`), with ``examples``."""
+    content: dict[str, Any] = {"schema": {"$ref": f"#/components/schemas/{model}"}}
+    if examples:
+        content["examples"] = {name: dict(example) for name, example in examples.items()}
+    return {"content": {"application/json": content}, "required": True}
+
+
 def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
     """The service's routes; ``examples`` (OpenAPI example objects) document ``POST /v1/plan``."""
     router = APIRouter()
     v1 = APIRouter(prefix="/v1", dependencies=[Depends(require_token)], tags=["planning"])
-    plan_body = Body(openapi_examples=dict(examples)) if examples else Body()
 
     @v1.post(
         "/plan",
@@ -97,10 +116,20 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         summary="Plan a path for one environment",
         description="200 answers a plan (`status: ok`) or `status: no_path` when the environment is "
         "valid but no plan exists.",
+        openapi_extra={"requestBody": request_body("PlanRequest", examples)},
     )
-    def plan(body: Annotated[PlanRequest, plan_body], request: Request) -> Response:
+    async def plan(request: Request) -> Response:
+        # The raw body, not a FastAPI body parameter: the core parses and validates it in one step
+        # in Rust (the path Zenoh takes too), where FastAPI would parse it with the standard
+        # library's json and validate the Python objects after, at three times the cost. The body
+        # is already read whole (ServiceMiddleware), so awaiting it here does not wait on a client.
         state = service_state(request)
-        outcome = core.handle_plan(body, settings=state.settings, observer=state.metrics)
+        payload = await request.body()
+        outcome = await anyio.to_thread.run_sync(
+            functools.partial(
+                core.handle_plan_payload, payload, settings=state.settings, observer=state.metrics
+            )
+        )
         compute = outcome.document.get("compute_ms")
         if compute is not None:
             request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)

@@ -218,6 +218,30 @@ def test_plan_bytes_plans_a_scenario() -> None:
     assert [(a, c) for a, _, c in recorder.calls] == [("visibility", "ok")]
 
 
+def _without_compute(outcome: core.Outcome) -> tuple[int, dict[str, Any]]:
+    document = dict(outcome.document)
+    document.pop("compute_ms", None)
+    return outcome.status, document
+
+
+VALID_BODIES = [
+    *(json.dumps(load_document(name)).encode() for name in ("paper-static", "paper-dynamic", "edge-empty")),
+    json.dumps({**SMALL, "request_id": "\U0001f600 r", "planner": {"time_budget_ms": 5000}}).encode(),
+    json.dumps({**SMALL, "start": [0, -0.0], "expect": {"big": 1e308}}).encode(),
+    json.dumps({**SMALL, "start": [1.7, 0]}).encode(),  # start blocked: a planner error
+    b'{"robot": {"radius": 0.2, "speed": 1}, "robot": {"radius": 0.1, "speed": 2}, "start": [0, 0], '
+    b'"goal": [1, 1]}',  # a repeated key: the last one counts, in both parsers
+]
+
+
+@pytest.mark.parametrize("payload", VALID_BODIES, ids=range(len(VALID_BODIES)))
+def test_the_one_step_parse_answers_what_parsing_then_validating_answers(payload: bytes) -> None:
+    """``handle_plan_payload`` reads valid bodies in one step (Rust); the answer is the same."""
+    fast = core.handle_plan_payload(payload, settings=Settings())
+    slow = core.handle_plan_object(json.loads(payload), settings=Settings())
+    assert _without_compute(fast) == _without_compute(slow)
+
+
 def test_real_budget_runs_out_on_a_big_scene() -> None:
     doc = {**load_document("scale-1000"), "planner": {"time_budget_ms": 1}}
     outcome = core.handle_plan_object(doc, settings=Settings())
