@@ -8,9 +8,10 @@ table (:mod:`service.errors`).
 Layers, outermost first::
 
     handle_plan_bytes / handle_batch_bytes   bytes -> (status, bytes)      the Zenoh payload path
-    handle_plan_payload                      bytes -> Outcome              HTTP's /v1/plan, and the above
+    handle_plan_payload                      bytes -> Outcome              read_plan, then handle_plan
+    read_plan                                bytes -> PlanRequest | Outcome    HTTP's /v1/plan reads so
     handle_plan_object / handle_batch        JSON value -> Outcome         batch items, the CLI
-    handle_plan                              validated PlanRequest -> Outcome   HTTP after FastAPI
+    handle_plan                              validated PlanRequest -> Outcome   HTTP, after reading
 
 Documents are plain JSON values; :func:`dump_document` writes them with pydantic's serialiser.
 """
@@ -49,6 +50,8 @@ __all__ = [
     "handle_plan",
     "handle_plan_object",
     "handle_plan_payload",
+    "read_plan",
+    "plans_inline",
     "handle_plan_bytes",
     "handle_batch",
     "handle_batch_bytes",
@@ -234,12 +237,19 @@ def handle_plan_object(
     deadline: float | None = None,
 ) -> Outcome:
     """Validate a parsed JSON value as a :class:`PlanRequest`, then :func:`handle_plan` it."""
+    request = _validated(obj)
+    if isinstance(request, Outcome):
+        return request
+    return handle_plan(request, settings=settings, observer=observer, deadline=deadline)
+
+
+def _validated(obj: Any) -> PlanRequest | Outcome:
+    """``obj`` as a :class:`PlanRequest`, or the ``invalid`` outcome naming every problem."""
     try:
-        request = PlanRequest.model_validate(obj)
+        return PlanRequest.model_validate(obj)
     except ValidationError as exc:
         errors = _errors_as_http(obj) or list(exc.errors())
         return Outcome(*error_outcome(from_validation_errors(errors), request_id=request_id_of(obj)))
-    return handle_plan(request, settings=settings, observer=observer, deadline=deadline)
 
 
 def _errors_as_http(obj: Any) -> list[Any]:
@@ -286,30 +296,59 @@ def _parse_as_http(payload: bytes) -> Any:
         raise MalformedBody("the body could not be parsed as JSON") from None
 
 
-def handle_plan_payload(
-    payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
-) -> Outcome:
-    """Parse, validate and plan a raw request body: the path of both transports.
+def read_plan(payload: bytes, *, settings: Settings | None = None) -> PlanRequest | Outcome:
+    """The validated request of a raw body, or the outcome that answers a body that is not one.
 
     A valid body is parsed and validated in one step, in Rust (``model_validate_json``: about a
-    third of the standard library's parser followed by validation of its Python objects). Any
-    failure takes the path of :func:`handle_plan_object` again, which words every error exactly as
-    FastAPI does; so the fast step changes how quickly a valid body is read, never what any body is
-    answered (both steps refuse and accept the same bodies: the test suite holds them to it).
+    third of the cost of the standard library's parser followed by validation of its Python
+    objects). Any failure takes the path of :func:`handle_plan_object` again, which words every
+    error exactly as FastAPI does; so the fast step changes how quickly a valid body is read, never
+    what any body is answered (the test suite holds the two paths to the same documents).
     """
     settings = settings or get_settings()
     if len(payload) <= settings.max_body_bytes:
         try:
-            request = PlanRequest.model_validate_json(payload)
+            return PlanRequest.model_validate_json(payload)
         except ValidationError:
             pass  # worded below, as HTTP has always worded it
-        else:
-            return handle_plan(request, settings=settings, observer=observer)
     try:
         obj = _parse(payload, settings)
     except Exception as exc:
         return Outcome(*error_outcome(exc))
-    return handle_plan_object(obj, settings=settings, observer=observer)
+    return _validated(obj)
+
+
+def plans_inline(request: PlanRequest, settings: Settings) -> bool:
+    """Whether ``request`` is small enough to plan on the thread that received it (an event loop).
+
+    A thread hop costs a request more CPU than its whole plan when the plan is small. Small means:
+    the visibility planner (the native kernel), no moving obstacles (whose timing search has no
+    such bound) and at most ``settings.inline_max_obstacles`` obstacles with at most 16 polygon
+    points each on average. Such a request's work is bounded by its size — preparing its map and
+    the query take a few milliseconds at most — which is what an event loop can afford; anything
+    else plans in the pool.
+    """
+    limit = settings.inline_max_obstacles
+    if request.planner.algorithm != "visibility" or len(request.obstacles) > limit:
+        return False
+    points = 0
+    for obstacle in request.obstacles:
+        if obstacle.motion is not None:
+            return False
+        if isinstance(obstacle.shape, PolygonIn):
+            points += len(obstacle.shape.points)
+    return points <= 16 * limit
+
+
+def handle_plan_payload(
+    payload: bytes, *, settings: Settings | None = None, observer: PlanObserver | None = None
+) -> Outcome:
+    """Parse, validate and plan a raw request body (:func:`read_plan`, then :func:`handle_plan`)."""
+    settings = settings or get_settings()
+    request = read_plan(payload, settings=settings)
+    if isinstance(request, Outcome):
+        return request
+    return handle_plan(request, settings=settings, observer=observer)
 
 
 def handle_plan_bytes(

@@ -2,9 +2,11 @@
 
 ``POST /v1/plan`` and ``POST /v1/plan/batch`` (bearer token when configured), ``GET /healthz``,
 ``/readyz`` and ``/metrics`` (always open). Planning runs in the thread pool (``planning_threads``
-per process, see :mod:`service.app`): ``/v1/plan`` hands its raw body there itself (the core parses
-and validates it, as for Zenoh), the batch is a plain ``def`` FastAPI runs there. So a plan never
-blocks the event loop and one slow plan does not stall the fast ones.
+per process, see :mod:`service.app`), so a long plan never blocks the event loop and one slow plan
+does not stall the fast ones: ``/v1/plan`` reads and validates its raw body itself (as Zenoh does)
+and hands the plan to the pool — unless it is small (:func:`service.core.plans_inline`: a few
+milliseconds at most), which it plans at once, the thread hop costing more than the plan; the
+batch is a plain ``def`` FastAPI runs in the pool.
 
 Endpoints return a ready :class:`~starlette.responses.Response` with the document serialised once
 by :func:`service.core.dump_document`; ``response_model``/``responses`` are there for OpenAPI, not
@@ -121,15 +123,20 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
     async def plan(request: Request) -> Response:
         # The raw body, not a FastAPI body parameter: the core parses and validates it in one step
         # in Rust (the path Zenoh takes too), where FastAPI would parse it with the standard
-        # library's json and validate the Python objects after, at three times the cost. The body
-        # is already read whole (ServiceMiddleware), so awaiting it here does not wait on a client.
+        # library's json and validate the Python objects after, at three times the cost; FastAPI
+        # reads and validates bodies on the event loop too. The body is already read whole
+        # (ServiceMiddleware), so awaiting it here does not wait on a client.
         state = service_state(request)
-        payload = await request.body()
-        outcome = await anyio.to_thread.run_sync(
-            functools.partial(
-                core.handle_plan_payload, payload, settings=state.settings, observer=state.metrics
+        settings = state.settings
+        body = core.read_plan(await request.body(), settings=settings)
+        if isinstance(body, core.Outcome):
+            outcome = body
+        elif core.plans_inline(body, settings):  # a small plan: cheaper than the hop to a thread
+            outcome = core.handle_plan(body, settings=settings, observer=state.metrics)
+        else:
+            outcome = await anyio.to_thread.run_sync(
+                functools.partial(core.handle_plan, body, settings=settings, observer=state.metrics)
             )
-        )
         compute = outcome.document.get("compute_ms")
         if compute is not None:
             request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)

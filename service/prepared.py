@@ -57,10 +57,11 @@ def estimate_bytes(prepared: object) -> int:
     """An estimate of the memory a prepared map holds, in bytes.
 
     A map that states its own size (an integer ``nbytes`` attribute, as a native kernel's map can)
-    is taken at its word, plus what its static shapes state (:class:`planner.checks.StaticShapes`). Otherwise the object graph is walked: numpy arrays count their buffers,
-    other objects :func:`sys.getsizeof`, through containers, ``__dict__`` and ``__slots__``; each
-    object once; at most :data:`_MAX_OBJECTS` of them (the walk stops there: a map that large is
-    over any sensible budget anyway).
+    is taken at its word, plus what its static shapes state (:class:`planner.checks.StaticShapes`).
+    Otherwise the object graph is walked: numpy arrays count their buffers, other objects
+    :func:`sys.getsizeof`, through containers, ``__dict__`` and ``__slots__``; each object once; at
+    most :data:`_MAX_OBJECTS` of them (the walk stops there: a map that large is over any sensible
+    budget anyway).
     """
     stated = getattr(getattr(prepared, "static_map", None), "nbytes", None)
     if isinstance(stated, int) and not isinstance(stated, bool):

@@ -153,6 +153,13 @@ class Settings(BaseSettings):
     max_in_flight: int = Field(
         512, ge=1, description="per process; beyond it requests get 503 'overloaded' at once"
     )
+    inline_max_obstacles: int = Field(
+        32,
+        ge=0,
+        le=1_000,
+        description="a static visibility request with at most this many obstacles (16 polygon points "
+        "each on average) plans on the event loop, without a thread hop (0: every plan in the pool)",
+    )
     planning_threads: int = Field(
         4,
         ge=1,

@@ -300,3 +300,28 @@ def test_a_batch_has_one_overall_budget(monkeypatch: pytest.MonkeyPatch) -> None
         "send fewer or cheaper items per batch",
         request_id="9",
     )
+
+
+def test_small_static_visibility_requests_plan_inline_and_nothing_else() -> None:
+    """Inline planning (on the event loop) is for work bounded by a small size, never for the
+    moving obstacles' timing search, the paper's planner or big scenes."""
+    settings = Settings()
+    small = PlanRequest.model_validate(SMALL)
+    assert core.plans_inline(small, settings)
+    assert core.plans_inline(PlanRequest.model_validate(load_document("paper-static")), settings)
+    assert not core.plans_inline(small, Settings(inline_max_obstacles=0))
+    direction = PlanRequest.model_validate({**SMALL, "planner": {"algorithm": "direction"}})
+    assert not core.plans_inline(direction, settings)
+    moving = {**SMALL, "obstacles": [{**SMALL["obstacles"][0], "motion": {"velocity": [1, 0]}}]}
+    assert not core.plans_inline(PlanRequest.model_validate(moving), settings)
+    assert not core.plans_inline(PlanRequest.model_validate(load_document("scale-100")), settings)
+    assert not core.plans_inline(PlanRequest.model_validate(_polygon(600)), settings)  # 1 obstacle
+
+
+def test_read_plan_gives_the_request_or_the_answer_to_a_body_that_is_none() -> None:
+    request = core.read_plan(json.dumps(SMALL).encode(), settings=Settings())
+    assert isinstance(request, PlanRequest) and request.goal == (4.0, 0.0)
+    refused = core.read_plan(b'{"robot": 1, "request_id": "r"}', settings=Settings())
+    assert isinstance(refused, core.Outcome) and refused.status == 422
+    assert refused.document["request_id"] == "r"
+    assert core.read_plan(b"x" * 11, settings=Settings(max_body_bytes=10)).status == 413  # type: ignore[union-attr]

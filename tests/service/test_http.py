@@ -519,6 +519,31 @@ def test_planning_threads_are_limited(make_client: MakeClient) -> None:
     assert tokens == 3
 
 
+def test_a_small_plan_skips_the_thread_hop_and_answers_the_same(
+    make_client: MakeClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import anyio.to_thread
+
+    hops: list[object] = []
+    run_sync = anyio.to_thread.run_sync
+
+    async def counting(func: Any, *args: Any, **kwargs: Any) -> Any:
+        hops.append(func)
+        return await run_sync(func, *args, **kwargs)
+
+    monkeypatch.setattr(anyio.to_thread, "run_sync", counting)
+    moving = {**SMALL, "obstacles": [{**SMALL["obstacles"][0], "motion": {"velocity": [0, 1], "until": 1}}]}
+    answers = []
+    for inline in (32, 0):
+        client = make_client(inline_max_obstacles=inline)
+        hops.clear()
+        answers.append([client.post("/v1/plan", json=body).json() for body in (SMALL, moving)])
+        assert len(hops) == (1 if inline else 2)  # only the moving obstacle's plan hopped, at 32
+    for a, b in zip(*answers, strict=True):
+        assert a.pop("compute_ms") > 0 and b.pop("compute_ms") > 0
+        assert a == b
+
+
 def test_health_is_never_shed(make_client: MakeClient) -> None:
     client = make_client(max_in_flight=1)
     middleware = client.app.middleware_stack  # type: ignore[attr-defined]
