@@ -98,37 +98,59 @@ def _with_motion(o: ObstacleIn, shape: pm.Shape, index: int | None) -> pm.Obstac
     return pm.Obstacle(o.id, shape, trajectory)
 
 
-def to_environment(env: EnvironmentIn) -> pm.Environment:
+def to_environment(env: EnvironmentIn, *, static: Sequence[pm.Obstacle] | None = None) -> pm.Environment:
     """A planner :class:`~planner.model.Environment` from a validated wire model.
 
     The shapes are built together (:func:`planner.model.polygons`): one array conversion for all
     polygons and rectangles, not one per obstacle. Obstacles keep their order.
+
+    ``static`` are the planner obstacles of ``env``'s static obstacles, in order, converted before
+    from the same wire values (a prepared-map cache keeps them with the map; the caller vouches
+    that they are the same): they are taken as they are, and only the moving obstacles converted.
+
+    Raises
+    ------
+    planner.InvalidEnvironment
+        A moving obstacle's trajectory that does not start at its shape (see :func:`to_obstacle`).
+    ValueError
+        ``static`` has another number of obstacles than ``env`` has static ones.
     """
     ws = None
     if env.workspace is not None:
         ws = pm.Workspace(
             env.workspace.min[0], env.workspace.min[1], env.workspace.max[0], env.workspace.max[1]
         )
-    shapes: list[pm.Shape | None] = []
+    given = iter(static) if static is not None else None
+    shapes: list[pm.Shape | pm.Obstacle | None] = []
     rings: list[Sequence[Sequence[float]]] = []
     kinds: list[str] = []
     at: list[int] = []
     for i, o in enumerate(env.obstacles):
         s = o.shape
-        if isinstance(s, CircleIn):
+        if given is not None and o.motion is None:
+            known = next(given, None)
+            if known is None:
+                raise ValueError("fewer static obstacles given than the environment has")
+            shapes.append(known)
+        elif isinstance(s, CircleIn):
             shapes.append(pm.Circle(np.asarray(s.center, dtype=np.float64), float(s.radius)))
         else:
             shapes.append(None)
             rings.append(_ring(s))
             kinds.append(s.type)
             at.append(i)
+    if given is not None and next(given, None) is not None:
+        raise ValueError("more static obstacles given than the environment has")
     if rings:
         for i, built in zip(at, pm.polygons(rings, kinds), strict=True):
             shapes[i] = built
     obstacles = []
     for i, (o, shape) in enumerate(zip(env.obstacles, shapes, strict=True)):
-        assert shape is not None
-        obstacles.append(pm.Obstacle(o.id, shape) if o.motion is None else _with_motion(o, shape, i))
+        if isinstance(shape, pm.Obstacle):
+            obstacles.append(shape)
+        else:
+            assert shape is not None
+            obstacles.append(pm.Obstacle(o.id, shape) if o.motion is None else _with_motion(o, shape, i))
     return pm.Environment(
         robot=pm.Robot(env.robot.radius, env.robot.clearance, env.robot.speed),
         start=(float(env.start[0]), float(env.start[1])),

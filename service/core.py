@@ -169,10 +169,13 @@ def handle_plan(
     settings = settings or get_settings()
     rid = request.request_id
     options = request.planner
+    maps = prepared_maps(settings.prepared_maps, settings.prepared_maps_bytes)
     try:
         check_limits(request, settings)
         budget = budget_seconds(request, settings)
-        env = to_environment(request)
+        key = maps.key(request, algorithm=options.algorithm, envelope=options.envelope)
+        # a cached map's static obstacles are taken as they are: only the moving ones are converted
+        env = to_environment(request, static=maps.static_obstacles(key))
     except Exception as exc:  # every failure is a document; the table decides which
         return Outcome(*error_outcome(exc, request_id=rid))
     started = time.perf_counter()
@@ -184,9 +187,13 @@ def handle_plan(
         try:
             if time.perf_counter() >= deadline:  # a batch item the batch's budget did not reach
                 raise planner.BudgetExceeded("no time left to plan")
-            maps = prepared_maps(settings.prepared_maps, settings.prepared_maps_bytes)
             prepared = maps.get(
-                request, env, algorithm=options.algorithm, envelope=options.envelope, deadline=deadline
+                request,
+                env,
+                algorithm=options.algorithm,
+                envelope=options.envelope,
+                deadline=deadline,
+                key=key,
             )
             result = planner.plan(
                 env,

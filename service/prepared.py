@@ -5,8 +5,10 @@ obstacles change. Preparing envelopes and the visibility structure costs as much
 more, so the service keeps the last prepared maps, keyed by a digest of exactly what they were
 built from: algorithm, envelope, robot radius and clearance, workspace and the static obstacles.
 
-The cache is bounded twice: by ``capacity`` maps and by ``max_bytes``, an estimate of the memory the
-maps hold (:func:`estimate_bytes`); the least recently used go first, and a map larger than the
+Each map is kept with the planner obstacles it was prepared from: they are immutable, so a request
+with the same static part takes them instead of converting its own again. The cache is bounded
+twice: by ``capacity`` maps and by ``max_bytes``, an estimate of the memory the maps (and those
+obstacles) hold (:func:`estimate_bytes`); the least recently used go first, and a map larger than the
 whole byte budget is used for its request and not kept. A map whose preparation failed, or ran past
 the request's budget (a ``timeout`` answer), is never kept: one expensive hostile map must not stay
 and pile up with others.
@@ -102,10 +104,20 @@ def estimate_bytes(prepared: object) -> int:
     return total
 
 
+def _obstacle_bytes(obstacles: tuple[planner.Obstacle, ...]) -> int:
+    """An estimate of the memory of planner obstacles: their arrays, and a few objects each."""
+    total = 0
+    for o in obstacles:
+        shape = o.shape
+        total += 300 + (shape.center.nbytes if isinstance(shape, planner.Circle) else shape.vertices.nbytes)
+    return total
+
+
 @dataclass
 class _Entry:
     prepared: planner.Prepared
     nbytes: int
+    obstacles: tuple[planner.Obstacle, ...]  # the static obstacles it was prepared from
 
 
 @dataclass
@@ -139,6 +151,22 @@ class PreparedMaps:
     def __len__(self) -> int:
         return len(self._entries)
 
+    def key(self, request: PlanRequest, *, algorithm: str, envelope: str | None) -> bytes | None:
+        """The cache key of ``request``'s map (:func:`static_key`); ``None`` when disabled."""
+        if self.capacity <= 0:
+            return None
+        return static_key(request, algorithm, envelope or planner.DEFAULT_ENVELOPE[algorithm])
+
+    def static_obstacles(self, key: bytes | None) -> tuple[planner.Obstacle, ...] | None:
+        """The planner obstacles a cached map was prepared from (immutable, so a request with the
+        same static part may take them rather than convert its own again); ``None`` if not cached.
+        """
+        if key is None:
+            return None
+        with self._lock:
+            entry = self._entries.get(key)
+            return entry.obstacles if entry is not None else None
+
     def get(
         self,
         request: PlanRequest,
@@ -147,11 +175,13 @@ class PreparedMaps:
         algorithm: str,
         envelope: str | None,
         deadline: float,
+        key: bytes | None = None,
     ) -> planner.Prepared | None:
         """The prepared map for ``request``: the cached one, or prepared now by ``deadline``.
 
-        ``deadline`` is a :func:`time.perf_counter` instant: the request's budget. Returns ``None``
-        when the cache is disabled (the planner then prepares by itself).
+        ``deadline`` is a :func:`time.perf_counter` instant: the request's budget; ``key`` is
+        :meth:`key` of the request, when the caller has it. Returns ``None`` when the cache is
+        disabled (the planner then prepares by itself).
 
         Raises
         ------
@@ -163,7 +193,7 @@ class PreparedMaps:
         if self.capacity <= 0:
             return None
         envelope = envelope or planner.DEFAULT_ENVELOPE[algorithm]
-        key = static_key(request, algorithm, envelope)
+        key = key or static_key(request, algorithm, envelope)
         while True:
             with self._lock:
                 entry = self._entries.get(key)
@@ -199,10 +229,11 @@ class PreparedMaps:
             prepared = planner.prepare(env, algorithm=algorithm, envelope=envelope, time_budget=left)
             if time.perf_counter() > deadline:  # a preparation that ignored its budget: not kept
                 raise planner.BudgetExceeded("the time budget ran out while the map was prepared")
-            size = estimate_bytes(prepared)
+            obstacles = env.static_obstacles
+            size = estimate_bytes(prepared) + _obstacle_bytes(obstacles)
             with self._lock:
                 if size <= self.max_bytes:
-                    self._entries[key] = _Entry(prepared, size)
+                    self._entries[key] = _Entry(prepared, size, obstacles)
                     self.nbytes += size
                     while len(self._entries) > self.capacity or self.nbytes > self.max_bytes:
                         _, evicted = self._entries.popitem(last=False)

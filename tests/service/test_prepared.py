@@ -206,3 +206,32 @@ def test_no_query_waits_for_another_query_on_the_same_map(monkeypatch: pytest.Mo
     finally:
         release.set()
         held.join()
+
+
+def test_a_cached_map_keeps_the_static_obstacles_a_request_with_its_static_part_takes() -> None:
+    """The second request converts only its moving obstacles; the static ones are the cached map's
+    own objects, in their places among the moving ones."""
+    maps = PreparedMaps(4)
+    first = PlanRequest.model_validate(load_document("paper-static"))
+    key = maps.key(first, algorithm="visibility", envelope=None)
+    assert maps.static_obstacles(key) is None
+    env = to_environment(first)
+    maps.get(first, env, algorithm="visibility", envelope=None, deadline=_in(5.0), key=key)
+    kept = maps.static_obstacles(key)
+    assert kept is not None and [o.id for o in kept] == [o.id for o in env.obstacles]
+    mover = {
+        "id": "m",
+        "shape": {"type": "circle", "center": [1, 11], "radius": 0.2},
+        "motion": {"velocity": [1, 0]},
+    }
+    document = load_document("paper-static")
+    second = PlanRequest.model_validate({**document, "obstacles": [mover, *document["obstacles"]]})
+    assert maps.key(second, algorithm="visibility", envelope="exact") == key  # moving ones are not in it
+    env2 = to_environment(second, static=kept)
+    assert env2.obstacles[0].id == "m" and env2.obstacles[0].is_moving
+    assert all(a is b for a, b in zip(env2.obstacles[1:], kept, strict=True))
+    assert PreparedMaps(0).key(first, algorithm="visibility", envelope=None) is None
+    with pytest.raises(ValueError, match="fewer static obstacles"):
+        to_environment(second, static=kept[:-1])
+    with pytest.raises(ValueError, match="more static obstacles"):
+        to_environment(second, static=(*kept, kept[0]))
