@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from .errors import GoalBlocked, InvalidEnvironment, StartBlocked
 from .geometry import TOUCH_TOL
-from .model import Circle, Environment, Obstacle
+from .model import Circle, Environment, Obstacle, Polygon
 
 __all__ = ["StaticShapes", "check_environment"]
 
@@ -158,7 +158,7 @@ def _check_polygons(polygons: list[tuple[int, Obstacle]]) -> NDArray[np.object_]
     return them as GEOS polygons (a shapely array, in order)."""
     if not polygons:
         return np.empty(0, dtype=object)
-    vertices = [o.shape.vertices for _, o in polygons]
+    vertices = [o.shape.vertices for _, o in polygons if isinstance(o.shape, Polygon)]
     counts = np.fromiter((len(v) for v in vertices), dtype=np.int64, count=len(vertices))
     coords = np.concatenate(vertices)
     _check_distinct_vertices(polygons, coords, counts)
@@ -196,8 +196,9 @@ def _signed_distances(
         )
         distances[[i for i, _ in polygons]] = np.where(inside, -depth, depth)
     if circles:
-        centres = np.array([o.shape.center for _, o in circles])
-        radii = np.array([o.shape.radius for _, o in circles])
+        discs = [o.shape for _, o in circles if isinstance(o.shape, Circle)]
+        centres = np.array([c.center for c in discs])
+        radii = np.array([c.radius for c in discs])
         ends = np.array([env.start, env.goal], dtype=np.float64)
         distances[[i for i, _ in circles]] = (
             np.hypot(*(centres[:, None, :] - ends[None, :, :]).transpose(2, 0, 1)) - radii[:, None]

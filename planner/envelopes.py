@@ -63,7 +63,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .geometry import Array, as_points, cross, ensure_ccw, ragged_neighbours
+from .geometry import Array, Flags, Index, as_points, cross, ensure_ccw, ragged_neighbours
 from .model import Circle, Polygon, Shape
 
 __all__ = [
@@ -120,7 +120,7 @@ def circle_steps(angle: float) -> int:
 # vectorised over all shapes at once; a per-shape Python loop costs more than the geometry.
 
 
-def _turns(v: Array, ring_of: Array) -> tuple[Array, Array, Array]:
+def _turns(v: Array, ring_of: Index) -> tuple[Array, Array, Array]:
     """Per vertex of CCW polygons: outward normal angle of the incoming edge, the turn angle
     (> 0 convex, < 0 reflex) and the outward normal of the outgoing edge."""
     prv, nxt = ragged_neighbours(ring_of)
@@ -135,7 +135,7 @@ def _steps(turn: Array) -> Array:
     return np.maximum(1, np.ceil(turn / DELTA_MAX - 1e-12)).astype(np.int64)
 
 
-def _offset_curves(polygons: Sequence[Array], safety: float) -> tuple[Array, Array, Array]:
+def _offset_curves(polygons: Sequence[Array], safety: float) -> tuple[Array, Index, Flags]:
     """Raw offset curves of CCW polygons: points, ring number of each point, concave flag per ring.
 
     A convex (or straight) vertex contributes its circumscribed arc points
@@ -171,7 +171,7 @@ def _offset_curves(polygons: Sequence[Array], safety: float) -> tuple[Array, Arr
     return pts, ring_of[owner], concave
 
 
-def _circle_rings(centers: Array, radii: Array, safety: float) -> tuple[Array, Array]:
+def _circle_rings(centers: Array, radii: Array, safety: float) -> tuple[Array, Index]:
     """Regular ``k``-gons circumscribing the circles ``r + s``: points and ring number."""
     k = circle_steps(2.0 * math.pi)
     a = np.arange(k) * (2.0 * math.pi / k)
@@ -181,7 +181,7 @@ def _circle_rings(centers: Array, radii: Array, safety: float) -> tuple[Array, A
     return pts.reshape(-1, 2), np.repeat(np.arange(len(radii)), k)
 
 
-def _shape_rings(shapes: Sequence[Shape], safety: float, kind: str) -> tuple[Array, Array, Array]:
+def _shape_rings(shapes: Sequence[Shape], safety: float, kind: str) -> tuple[Array, Index, Flags]:
     """Envelope rings of ``shapes`` (ragged: points, ring number = shape index) and concave flags."""
     if kind not in ENVELOPE_KINDS:
         raise ValueError(f"unknown envelope kind {kind!r}; expected one of {', '.join(ENVELOPE_KINDS)}")
@@ -195,7 +195,7 @@ def _shape_rings(shapes: Sequence[Shape], safety: float, kind: str) -> tuple[Arr
     circles = [i for i, s in enumerate(shapes) if isinstance(s, Circle)]
     polys = [i for i, s in enumerate(shapes) if not isinstance(s, Circle)]
     parts_pts: list[Array] = []
-    parts_ring: list[Array] = []
+    parts_ring: list[Index] = []
     if circles:
         centers = np.array([shapes[i].center for i in circles], dtype=np.float64)  # type: ignore[union-attr]
         radii = np.array([shapes[i].radius for i in circles], dtype=np.float64)  # type: ignore[union-attr]
@@ -213,7 +213,7 @@ def _shape_rings(shapes: Sequence[Shape], safety: float, kind: str) -> tuple[Arr
     return pts[order], ring_of[order], concave
 
 
-def _polygons(pts: Array, ring_of: Array) -> Array:
+def _polygons(pts: Array, ring_of: Index) -> Array:
     """Shapely polygons from ragged rings (GEOS closes each ring)."""
     if len(pts) == 0:
         return np.empty(0, dtype=object)
@@ -294,8 +294,8 @@ class EnvelopeSet:
     """
 
     points: Array
-    ring_of: Array
-    is_hole: Array
+    ring_of: Index
+    is_hole: Flags
     parts: Any
 
     @property
@@ -393,7 +393,7 @@ def envelope_polygons(
     return EnvelopeSet(pts_ro, r, hole_ro, np.concatenate(parts))
 
 
-def _orient(p: Array, r: Array, holes: Array) -> tuple[Array, Array]:
+def _orient(p: Array, r: Index, holes: Flags) -> tuple[Array, Index]:
     """Reverse the rings whose orientation is wrong (exteriors CCW, holes CW)."""
     order = np.argsort(r, kind="stable")
     p, r = p[order], r[order]
@@ -410,7 +410,7 @@ def _orient(p: Array, r: Array, holes: Array) -> tuple[Array, Array]:
     return p, r
 
 
-def _remove_straight(p: Array, r: Array, tol: float) -> tuple[Array, Array]:
+def _remove_straight(p: Array, r: Index, tol: float) -> tuple[Array, Index]:
     """Drop repeated points and vertices within ``tol`` of their neighbours' line (a few passes)."""
     for _ in range(8):
         if len(p) < 3:

@@ -16,12 +16,15 @@ units in the last place.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
     "Array",
+    "Index",
+    "Flags",
     "REL_TOL",
     "TOUCH_TOL",
     "tolerance",
@@ -44,6 +47,9 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Index = NDArray[np.integer[Any]]
+"""Integer arrays: indices, counts, ring numbers."""
+Flags = NDArray[np.bool_]
 
 REL_TOL = 1e-9
 """Relative geometric tolerance used by the planners (see module docstring)."""
@@ -114,7 +120,7 @@ def ensure_ccw(points: Array) -> Array:
     return pts
 
 
-def ring_signed_areas(coords: Array, counts: NDArray[np.int64]) -> Array:
+def ring_signed_areas(coords: Array, counts: Index) -> Array:
     """Signed areas of many rings stored concatenated: ``coords`` ``(N, 2)``, ring ``k`` being the
     next ``counts[k]`` points. Each as :func:`signed_area` computes it (shifted to the ring's first
     point), in one pass over all rings; > 0 for a counter-clockwise ring, 0 for one of < 3 points.
@@ -128,7 +134,7 @@ def ring_signed_areas(coords: Array, counts: NDArray[np.int64]) -> Array:
     # Consecutive pairs within a ring; the closing edge adds nothing (its end is the origin).
     terms = p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]
     same = ring[:-1] == ring[1:]
-    return 0.5 * np.bincount(ring[:-1][same], weights=terms[same], minlength=len(counts))
+    return np.asarray(0.5 * np.bincount(ring[:-1][same], weights=terms[same], minlength=len(counts)))
 
 
 def point_segment_distance(p: Array, a: Array, b: Array) -> Array:
@@ -296,7 +302,7 @@ def ray_crossings(p: Array, a: Array, b: Array) -> NDArray[np.bool_]:
     return np.asarray(straddles & (px < x_at))
 
 
-def ragged_neighbours(ring_of: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def ragged_neighbours(ring_of: Index) -> tuple[Index, Index]:
     """Previous and next point of each point of rings stored concatenated ("ragged").
 
     ``ring_of`` gives each point's ring number; the points of a ring are contiguous and in ring

@@ -188,7 +188,7 @@ class Trajectory:
         return [float(t) for t in self.times if t0 < t < t1]
 
 
-def _make(times: list[float], offsets: list[list[float]] | list[Array], tail: Array) -> Trajectory:
+def _make(times: list[float], offsets: list[list[float]] | list[Array] | Array, tail: Array) -> Trajectory:
     t = np.asarray(times, dtype=np.float64)
     t.setflags(write=False)
     tv = np.asarray(tail, dtype=np.float64)

@@ -256,7 +256,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             server_header=False,
             # head size and read time limits (service.protocol); the body's are the middleware's
             http="service.protocol:GuardedHttpToolsProtocol",
-            timeout_keep_alive=settings.keep_alive_timeout_s,
+            # annotated int, but a float works: it becomes a loop.call_later delay
+            timeout_keep_alive=settings.keep_alive_timeout_s,  # type: ignore[arg-type]
             h11_max_incomplete_event_size=settings.max_header_bytes,  # should h11 ever be chosen
         )
     return 0

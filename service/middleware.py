@@ -163,7 +163,7 @@ def _media_type(scope: Scope) -> str | None:
     """The request's declared media type (lower case, no parameters), or ``None`` without one."""
     for name, value in scope["headers"]:
         if name == b"content-type":
-            return value.decode("latin-1").partition(";")[0].strip().lower()
+            return str(value.decode("latin-1")).partition(";")[0].strip().lower()
     return None
 
 

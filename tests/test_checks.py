@@ -1,7 +1,5 @@
-"""The checks a maintainer expects to run do run: ruff over the tree, and the packages' doctests.
-
-(mypy --strict is not yet part of the run: see the README's "Checks".)
-"""
+"""The checks a maintainer expects to run do run: ruff over the tree, mypy (strict, as configured
+in ``pyproject.toml``) over the packages, and the packages' doctests."""
 
 from __future__ import annotations
 
@@ -24,6 +22,17 @@ def test_ruff_finds_nothing() -> None:
         pytest.skip("ruff is not installed (it comes with the test extra)")
     done = subprocess.run([ruff, "check", "."], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_mypy_strict_finds_nothing() -> None:
+    """``mypy`` with the project's configuration: ``--strict`` over planner/, schemas/ and service/
+    (the modules of the timing layer under rewrite excepted, see ``[tool.mypy]``)."""
+    mypy = shutil.which("mypy", path=str(Path(sys.executable).parent)) or shutil.which("mypy")
+    if mypy is None:
+        pytest.skip("mypy is not installed (it comes with the test extra)")
+    done = subprocess.run([mypy], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Success: no issues found" in done.stdout
 
 
 def _modules(package: str) -> list[str]:
