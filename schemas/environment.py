@@ -36,6 +36,7 @@ __all__ = [
     "Coordinate",
     "Text",
     "Vec2",
+    "Velocity",
     "WorkspaceIn",
     "RobotIn",
     "RectangleIn",
@@ -81,6 +82,7 @@ Coordinate = Annotated[
     float, Strict(), Field(allow_inf_nan=False, ge=-MAX_ABS_COORDINATE, le=MAX_ABS_COORDINATE)
 ]
 Vec2 = Annotated[tuple[Coordinate, Coordinate], Field(description="[x, y] in metres")]
+Velocity = Annotated[tuple[Coordinate, Coordinate], Field(description="[vx, vy] in metres per second")]
 Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
 NonNegative = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
 
@@ -129,9 +131,11 @@ class RobotIn(BaseModel):
     """A disc robot."""
 
     model_config = _strict
-    radius: NonNegative = Field(description="disc radius, m; 0 is a point robot (obstacles already inflated)")
-    clearance: NonNegative = Field(0.0, description="extra safe distance, m")
-    speed: Speed = Field(description="travel speed, m/s")
+    radius: NonNegative = Field(
+        description="disc radius in metres; 0 is a point robot (obstacles already inflated)"
+    )
+    clearance: NonNegative = Field(0.0, description="extra safe distance in metres")
+    speed: Speed = Field(description="travel speed in metres per second")
 
 
 class RectangleIn(BaseModel):
@@ -151,7 +155,7 @@ class CircleIn(BaseModel):
     model_config = _strict
     type: Literal["circle"]
     center: Vec2
-    radius: Positive
+    radius: Positive = Field(description="metres")
 
 
 class PolygonIn(BaseModel):
@@ -160,7 +164,7 @@ class PolygonIn(BaseModel):
     points: list[Vec2] = Field(
         min_length=3,
         max_length=DEFAULT_LIMITS.max_polygon_points,
-        description="a simple polygon, either orientation, not closed",
+        description="a simple polygon's vertices, [x, y] in metres; either orientation, not closed",
     )
 
 
@@ -171,16 +175,18 @@ class VelocityMotionIn(BaseModel):
     """Constant velocity from time 0, stopping at ``until`` (never, without it)."""
 
     model_config = _strict
-    velocity: Vec2
-    until: NonNegative | None = None
+    velocity: Velocity
+    until: NonNegative | None = Field(None, description="seconds from the start; absent: never stops")
 
 
 class PathMotionIn(BaseModel):
     """The shape's area centroid travels through each point in turn at ``speed``."""
 
     model_config = _strict
-    path: list[Vec2] = Field(min_length=1, max_length=DEFAULT_LIMITS.max_path_points)
-    speed: Speed
+    path: list[Vec2] = Field(
+        min_length=1, max_length=DEFAULT_LIMITS.max_path_points, description="points in metres, in order"
+    )
+    speed: Speed = Field(description="metres per second")
 
 
 Time = Annotated[float, Field(ge=0, allow_inf_nan=False, le=MAX_ABS_COORDINATE)]
@@ -196,7 +202,11 @@ class TrajectoryMotionIn(BaseModel):
     """
 
     model_config = _strict
-    trajectory: list[TimedPoint] = Field(min_length=1, max_length=DEFAULT_LIMITS.max_path_points)
+    trajectory: list[TimedPoint] = Field(
+        min_length=1,
+        max_length=DEFAULT_LIMITS.max_path_points,
+        description="rows [x, y, t]: metres, metres, seconds from the start",
+    )
 
     @field_validator("trajectory")
     @classmethod
@@ -260,7 +270,9 @@ class PlannerOptionsIn(BaseModel):
     model_config = _strict
     algorithm: Literal["visibility", "direction"] = "visibility"
     envelope: Literal["exact", "box"] | None = None
-    time_budget_ms: Annotated[int, Strict()] = Field(1000, ge=1, le=60_000, description="milliseconds")
+    time_budget_ms: Annotated[int, Strict()] = Field(
+        1000, ge=1, le=60_000, description="planning time allowed, milliseconds (the server may cap it)"
+    )
 
 
 class EnvironmentIn(BaseModel):

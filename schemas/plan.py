@@ -16,6 +16,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 __all__ = [
+    "PLAN_EXAMPLE",
+    "ERROR_EXAMPLE",
     "ErrorCode",
     "WaypointOut",
     "SegmentOut",
@@ -57,8 +59,8 @@ class WaypointOut(BaseModel):
     """Where the robot is at time ``t``; between waypoints it moves straight at robot speed or waits."""
 
     model_config = _out
-    x: float
-    y: float
+    x: float = Field(description="metres")
+    y: float = Field(description="metres")
     t: float = Field(description="seconds from the start")
 
 
@@ -68,8 +70,8 @@ class SegmentOut(BaseModel):
     model_config = _out
     start: XY
     end: XY
-    t_start: float
-    t_end: float
+    t_start: float = Field(description="seconds from the start")
+    t_end: float = Field(description="seconds from the start")
     length: float = Field(description="metres")
 
 
@@ -78,8 +80,8 @@ class WaitOut(BaseModel):
 
     model_config = _out
     position: XY
-    t_start: float
-    duration: float
+    t_start: float = Field(description="seconds from the start")
+    duration: float = Field(description="seconds")
     obstacle: str | None = Field(description="the moving obstacle waited for, where one is to blame")
 
 
@@ -87,14 +89,44 @@ class AlternativeOut(BaseModel):
     """An alternative path the planner considered (the paper's "alternate valid paths")."""
 
     model_config = _out
-    points: list[XY]
-    length: float
+    points: list[XY] = Field(description="[x, y] points in metres")
+    length: float = Field(description="metres")
+
+
+PLAN_EXAMPLE = {
+    "status": "ok",
+    "algorithm": "visibility",
+    "envelope": "exact",
+    "waypoints": [{"x": 0.0, "y": 0.0, "t": 0.0}, {"x": 3.0, "y": 4.0, "t": 10.0}],
+    "segments": [{"start": [0.0, 0.0], "end": [3.0, 4.0], "t_start": 0.0, "t_end": 10.0, "length": 5.0}],
+    "waits": [],
+    "length": 5.0,
+    "duration": 10.0,
+    "lower_bound": 10.0,
+    "compute_ms": 0.41,
+    "alternatives": [],
+    "stats": {"expansions": 1, "visibility_checks": 1},
+    "request_id": "r-17",
+}
+"""A plan of an empty scene (robot speed 0.5 m/s): the example OpenAPI shows for a plan."""
+
+ERROR_EXAMPLE = {
+    "status": "error",
+    "error": {
+        "code": "start_blocked",
+        "message": "start is 0.1 m from obstacle 'crate', closer than radius + clearance = 0.3 m",
+        "obstacle": "crate",
+        "field": "start",
+    },
+    "request_id": "r-17",
+}
+"""An error document: the example OpenAPI shows for an error."""
 
 
 class PlanDocument(BaseModel):
     """A plan: ``status`` is ``"ok"``."""
 
-    model_config = _out
+    model_config = ConfigDict(extra="forbid", frozen=True, json_schema_extra={"examples": [PLAN_EXAMPLE]})
     status: Literal["ok"]
     algorithm: Literal["visibility", "direction"]
     envelope: Literal["exact", "box"]
@@ -106,7 +138,9 @@ class PlanDocument(BaseModel):
     lower_bound: float | None = Field(description="shortest static length / speed, seconds, where known")
     compute_ms: float = Field(description="planning wall time, milliseconds")
     alternatives: list[AlternativeOut]
-    stats: dict[str, int] = Field(description="search statistics (expansions, visibility checks, ...)")
+    stats: dict[str, int] = Field(
+        description="search statistics, counts (expansions, visibility checks, ...)"
+    )
     request_id: str | None = Field(None, description="echoed from the request")
 
 
@@ -138,7 +172,7 @@ class ErrorBody(BaseModel):
 class ErrorDocument(BaseModel):
     """An error; ``status`` is ``"no_path"`` for a valid environment without a plan, else ``"error"``."""
 
-    model_config = _out
+    model_config = ConfigDict(extra="forbid", frozen=True, json_schema_extra={"examples": [ERROR_EXAMPLE]})
     status: Literal["error", "no_path"]
     error: ErrorBody
     request_id: str | None = Field(None, description="echoed from the request, where it could be read")

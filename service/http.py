@@ -163,6 +163,7 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         "/healthz",
         operation_id="health",
         response_model=HealthDocument,
+        responses=error_responses(408, 431, 500),
         tags=["operations"],
         summary="Alive",
     )
@@ -173,7 +174,10 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         "/readyz",
         operation_id="ready",
         response_model=ReadyDocument,
-        responses={503: {"model": ReadyDocument, "description": "not ready (yet)"}},
+        responses={
+            **error_responses(408, 431, 500),
+            503: {"model": ReadyDocument, "description": "not ready (yet)"},
+        },
         tags=["operations"],
         summary="Ready to plan",
     )
@@ -196,7 +200,8 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
             200: {
                 "content": {"text/plain": {"schema": {"type": "string"}}},
                 "description": "Prometheus text format",
-            }
+            },
+            **error_responses(408, 431, 500),
         },
         tags=["operations"],
         summary="Prometheus metrics",

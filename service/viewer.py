@@ -69,8 +69,8 @@ class ExampleOut(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     name: str = Field(description="file name without .json; GET /v1/examples/{name} serves it")
     description: str | None
-    obstacles: int = Field(description="number of obstacles")
-    moving: int = Field(description="how many of them move")
+    obstacles: int = Field(description="how many obstacles (a count)")
+    moving: int = Field(description="how many of them move (a count)")
 
 
 class ExampleList(BaseModel):
@@ -154,7 +154,7 @@ def plan_svg(body: PlanRequest, request: Request) -> Response:
     "/examples",
     operation_id="listExamples",
     response_model=ExampleList,
-    responses=error_responses(401),
+    responses=error_responses(401, 408, 431, 500, 503),
     tags=["examples"],
     summary="The bundled scenario files",
 )
@@ -167,7 +167,7 @@ def examples(request: Request) -> Response:
     "/examples/{name}",
     operation_id="getExample",
     response_model=dict[str, Any],
-    responses=error_responses(401, 404, 422),
+    responses=error_responses(401, 404, 408, 422, 431, 500, 503),
     tags=["examples"],
     summary="One bundled scenario file, as it is (it posts to /v1/plan unchanged)",
 )

@@ -14,9 +14,9 @@ from fastapi.testclient import TestClient
 from starlette.types import Message, Receive, Scope, Send
 
 import planner
-from schemas.plan import ErrorDocument, ReadyDocument
+from schemas.plan import ErrorDocument, PlanDocument, ReadyDocument
 from service import core
-from service.errors import INTERNAL_MESSAGE
+from service.errors import CODES, INTERNAL_MESSAGE
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
 from service.settings import Settings
@@ -778,3 +778,51 @@ def test_metrics_have_process_metrics_request_durations_and_no_created_series(cl
     assert "process_resident_memory_bytes " in text and "process_cpu_seconds_total " in text
     assert 'detour_http_request_duration_seconds_count{endpoint="/v1/plan",status="200"} 1.0' in text
     assert "_created" not in text
+
+
+UNIT_WORDS = ("metres", "seconds", "milliseconds", "metres per second", "count")
+
+
+def _numeric(schema: dict[str, Any]) -> bool:
+    """Does a JSON schema (a property's) hold numbers, directly or in its items?"""
+    if schema.get("type") in ("number", "integer"):
+        return True
+    parts = [*schema.get("anyOf", []), *schema.get("oneOf", []), *schema.get("prefixItems", [])]
+    if isinstance(schema.get("items"), dict):
+        parts.append(schema["items"])
+    if isinstance(schema.get("additionalProperties"), dict):
+        parts.append(schema["additionalProperties"])
+    return any(_numeric(p) for p in parts)
+
+
+def test_openapi_gives_the_unit_of_every_numeric_field(client: TestClient) -> None:
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    missing = [
+        f"{name}.{prop}"
+        for name, component in schemas.items()
+        for prop, schema in component.get("properties", {}).items()
+        if _numeric(schema) and not any(word in schema.get("description", "") for word in UNIT_WORDS)
+    ]
+    assert missing == []
+    velocity = schemas["VelocityMotionIn"]["properties"]["velocity"]["description"]
+    assert "metres per second" in velocity
+
+
+def test_openapi_examples_are_valid_documents(client: TestClient) -> None:
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    (plan,) = schemas["PlanDocument"]["examples"]
+    (error,) = schemas["ErrorDocument"]["examples"]
+    PlanDocument.model_validate(plan)
+    ErrorDocument.model_validate(error)
+    assert error["error"]["code"] in CODES
+
+
+def test_every_operation_lists_its_error_statuses_with_the_one_error_schema(client: TestClient) -> None:
+    paths = client.get("/openapi.json").json()["paths"]
+    for path, item in paths.items():
+        for method, operation in item.items():
+            statuses = {"408", "431", "500"} | ({"401", "503"} if path.startswith("/v1/") else set())
+            assert statuses <= set(operation["responses"]), (path, method)
+            for status in statuses:
+                content = operation["responses"][status]["content"]["application/json"]
+                assert content["schema"] == {"$ref": "#/components/schemas/ErrorDocument"}, (path, status)
