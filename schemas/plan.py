@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic.config import JsonDict
 
 __all__ = [
     "PLAN_EXAMPLE",
@@ -93,7 +94,7 @@ class AlternativeOut(BaseModel):
     length: float = Field(description="metres")
 
 
-PLAN_EXAMPLE = {
+PLAN_EXAMPLE: JsonDict = {
     "status": "ok",
     "algorithm": "visibility",
     "envelope": "exact",
@@ -110,7 +111,7 @@ PLAN_EXAMPLE = {
 }
 """A plan of an empty scene (robot speed 0.5 m/s): the example OpenAPI shows for a plan."""
 
-ERROR_EXAMPLE = {
+ERROR_EXAMPLE: JsonDict = {
     "status": "error",
     "error": {
         "code": "start_blocked",

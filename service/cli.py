@@ -2,7 +2,8 @@
 
 ``detour plan SCENARIO.json`` prints the very document ``POST /v1/plan`` would answer (it goes
 through the same core), to stdout or to ``-o FILE``; on failure that document is the error document,
-and one human line goes to stderr. Exit status: 0 plan, 1 ``no_path``, 2 bad input (``invalid``,
+and one human line goes to stderr (while it plans, a progress line too, when stderr is a terminal:
+:mod:`service.progress`). Exit status: 0 plan, 1 ``no_path``, 2 bad input (``invalid``,
 ``start_blocked``, ``goal_blocked``, ``too_large``, an unreadable file), 3 ``timeout``, 4 an
 internal error.
 
@@ -32,6 +33,7 @@ from pydantic import ValidationError
 
 from . import core
 from .errors import CODES, InvalidRequest, MalformedBody, error_outcome
+from .progress import progress
 from .render_cli import CannotRender, add_cli, add_svg_option, write_plan_svg
 from .settings import Settings, get_settings
 
@@ -103,9 +105,13 @@ def _summary(document: dict[str, Any]) -> str:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    outcome = plan_file(
-        args.scenario, algorithm=args.algorithm, envelope=args.envelope, time_budget_ms=args.time_budget_ms
-    )
+    with progress(f"planning {args.scenario}"):
+        outcome = plan_file(
+            args.scenario,
+            algorithm=args.algorithm,
+            envelope=args.envelope,
+            time_budget_ms=args.time_budget_ms,
+        )
     try:
         _write(outcome.document, args.output)
     except OSError as exc:
@@ -167,7 +173,8 @@ def format_comparison(rows: Sequence[tuple[str, str, dict[str, Any]]]) -> str:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    rows = compare_rows(args.scenario, time_budget_ms=args.time_budget_ms)
+    with progress(f"planning {args.scenario} with each planner"):
+        rows = compare_rows(args.scenario, time_budget_ms=args.time_budget_ms)
     print(format_comparison(rows))
     for algorithm, _, doc in rows:
         if doc.get("error") is not None:
