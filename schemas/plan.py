@@ -139,9 +139,7 @@ class PlanDocument(BaseModel):
     lower_bound: float | None = Field(description="shortest static length / speed, seconds, where known")
     compute_ms: float = Field(description="planning wall time, milliseconds")
     alternatives: list[AlternativeOut]
-    stats: dict[str, int] = Field(
-        description="search statistics, counts (expansions, visibility checks, ...)"
-    )
+    stats: dict[str, int] = Field(description="search statistics (expansions, visibility checks, ...)")
     request_id: str | None = Field(None, description="echoed from the request")
 
 

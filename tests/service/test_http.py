@@ -780,7 +780,8 @@ def test_metrics_have_process_metrics_request_durations_and_no_created_series(cl
     assert "_created" not in text
 
 
-UNIT_WORDS = ("metres", "seconds", "milliseconds", "metres per second", "count")
+UNIT_WORDS = ("metres", "seconds", "milliseconds", "metres per second", "count", "statistics")
+"""What a numeric field's description must name: its unit, or that it counts (search statistics)."""
 
 
 def _numeric(schema: dict[str, Any]) -> bool:
