@@ -16,12 +16,15 @@ units in the last place.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
     "Array",
+    "Index",
+    "Flags",
     "REL_TOL",
     "TOUCH_TOL",
     "tolerance",
@@ -31,6 +34,7 @@ __all__ = [
     "signed_area",
     "polygon_centroid",
     "ensure_ccw",
+    "ring_signed_areas",
     "point_segment_distance",
     "segment_segment_distance",
     "point_in_polygon",
@@ -43,6 +47,9 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Index = NDArray[np.integer[Any]]
+"""Integer arrays: indices, counts, ring numbers."""
+Flags = NDArray[np.bool_]
 
 REL_TOL = 1e-9
 """Relative geometric tolerance used by the planners (see module docstring)."""
@@ -105,9 +112,29 @@ def polygon_centroid(points: Array) -> Array:
 
 
 def ensure_ccw(points: Array) -> Array:
-    """``points`` in counter-clockwise order, read-only."""
-    pts = points if signed_area(points) > 0 else points[::-1]
-    return as_points(pts)
+    """A read-only float64 ``(n, 2)`` copy of ``points``, in counter-clockwise order."""
+    pts = np.array(points, dtype=np.float64).reshape(-1, 2)  # the one copy
+    if not signed_area(pts) > 0:
+        pts = pts[::-1].copy()
+    pts.setflags(write=False)
+    return pts
+
+
+def ring_signed_areas(coords: Array, counts: Index) -> Array:
+    """Signed areas of many rings stored concatenated: ``coords`` ``(N, 2)``, ring ``k`` being the
+    next ``counts[k]`` points. Each as :func:`signed_area` computes it (shifted to the ring's first
+    point), in one pass over all rings; > 0 for a counter-clockwise ring, 0 for one of < 3 points.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    if len(coords) == 0:
+        return np.zeros(len(counts))
+    ring = np.repeat(np.arange(len(counts)), counts)
+    starts = np.cumsum(counts) - counts
+    p = coords - np.repeat(coords[np.minimum(starts, len(coords) - 1)], counts, axis=0)
+    # Consecutive pairs within a ring; the closing edge adds nothing (its end is the origin).
+    terms = p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1]
+    same = ring[:-1] == ring[1:]
+    return np.asarray(0.5 * np.bincount(ring[:-1][same], weights=terms[same], minlength=len(counts)))
 
 
 def point_segment_distance(p: Array, a: Array, b: Array) -> Array:
@@ -275,7 +302,7 @@ def ray_crossings(p: Array, a: Array, b: Array) -> NDArray[np.bool_]:
     return np.asarray(straddles & (px < x_at))
 
 
-def ragged_neighbours(ring_of: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def ragged_neighbours(ring_of: Index) -> tuple[Index, Index]:
     """Previous and next point of each point of rings stored concatenated ("ragged").
 
     ``ring_of`` gives each point's ring number; the points of a ring are contiguous and in ring

@@ -218,6 +218,30 @@ def test_plan_bytes_plans_a_scenario() -> None:
     assert [(a, c) for a, _, c in recorder.calls] == [("visibility", "ok")]
 
 
+def _without_compute(outcome: core.Outcome) -> tuple[int, dict[str, Any]]:
+    document = dict(outcome.document)
+    document.pop("compute_ms", None)
+    return outcome.status, document
+
+
+VALID_BODIES = [
+    *(json.dumps(load_document(name)).encode() for name in ("paper-static", "paper-dynamic", "edge-empty")),
+    json.dumps({**SMALL, "request_id": "\U0001f600 r", "planner": {"time_budget_ms": 5000}}).encode(),
+    json.dumps({**SMALL, "start": [0, -0.0], "expect": {"big": 1e308}}).encode(),
+    json.dumps({**SMALL, "start": [1.7, 0]}).encode(),  # start blocked: a planner error
+    b'{"robot": {"radius": 0.2, "speed": 1}, "robot": {"radius": 0.1, "speed": 2}, "start": [0, 0], '
+    b'"goal": [1, 1]}',  # a repeated key: the last one counts, in both parsers
+]
+
+
+@pytest.mark.parametrize("payload", VALID_BODIES, ids=range(len(VALID_BODIES)))
+def test_the_one_step_parse_answers_what_parsing_then_validating_answers(payload: bytes) -> None:
+    """``handle_plan_payload`` reads valid bodies in one step (Rust); the answer is the same."""
+    fast = core.handle_plan_payload(payload, settings=Settings())
+    slow = core.handle_plan_object(json.loads(payload), settings=Settings())
+    assert _without_compute(fast) == _without_compute(slow)
+
+
 def test_real_budget_runs_out_on_a_big_scene() -> None:
     doc = {**load_document("scale-1000"), "planner": {"time_budget_ms": 1}}
     outcome = core.handle_plan_object(doc, settings=Settings())
@@ -276,3 +300,28 @@ def test_a_batch_has_one_overall_budget(monkeypatch: pytest.MonkeyPatch) -> None
         "send fewer or cheaper items per batch",
         request_id="9",
     )
+
+
+def test_small_static_visibility_requests_plan_inline_and_nothing_else() -> None:
+    """Inline planning (on the event loop) is for work bounded by a small size, never for the
+    moving obstacles' timing search, the paper's planner or big scenes."""
+    settings = Settings()
+    small = PlanRequest.model_validate(SMALL)
+    assert core.plans_inline(small, settings)
+    assert core.plans_inline(PlanRequest.model_validate(load_document("paper-static")), settings)
+    assert not core.plans_inline(small, Settings(inline_max_obstacles=0))
+    direction = PlanRequest.model_validate({**SMALL, "planner": {"algorithm": "direction"}})
+    assert not core.plans_inline(direction, settings)
+    moving = {**SMALL, "obstacles": [{**SMALL["obstacles"][0], "motion": {"velocity": [1, 0]}}]}
+    assert not core.plans_inline(PlanRequest.model_validate(moving), settings)
+    assert not core.plans_inline(PlanRequest.model_validate(load_document("scale-100")), settings)
+    assert not core.plans_inline(PlanRequest.model_validate(_polygon(600)), settings)  # 1 obstacle
+
+
+def test_read_plan_gives_the_request_or_the_answer_to_a_body_that_is_none() -> None:
+    request = core.read_plan(json.dumps(SMALL).encode(), settings=Settings())
+    assert isinstance(request, PlanRequest) and request.goal == (4.0, 0.0)
+    refused = core.read_plan(b'{"robot": 1, "request_id": "r"}', settings=Settings())
+    assert isinstance(refused, core.Outcome) and refused.status == 422
+    assert refused.document["request_id"] == "r"
+    assert core.read_plan(b"x" * 11, settings=Settings(max_body_bytes=10)).status == 413  # type: ignore[union-attr]
