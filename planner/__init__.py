@@ -1,7 +1,8 @@
 """Detour's planner core: path planning for a disc robot among static and moving obstacles.
 
 Pure functions on immutable values; no I/O, no pydantic, no web framework. The one entry point is
-:func:`plan`; :func:`verify` checks any plan independently.
+:func:`plan`; :func:`verify` checks any plan independently. Many robots at once:
+:func:`plan_fleet`, checked by :func:`verify_fleet`.
 
 >>> from planner import Environment, Robot, plan
 >>> env = Environment(Robot(radius=0.2, clearance=0.1, speed=0.5), start=(0.0, 0.0), goal=(3.0, 4.0))
@@ -25,7 +26,8 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
-from .fleet_verify import FleetMember, FleetReport, verify_fleet
+from .fleet import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
+from .fleet_verify import FleetConflict, FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .geometry import TOUCH_TOL
 from .model import (
@@ -57,7 +59,11 @@ __all__ = [
     "BudgetExceeded",
     "Circle",
     "Environment",
+    "Fleet",
+    "FleetConflict",
     "FleetMember",
+    "FleetPlan",
+    "FleetRobot",
     "FleetReport",
     "GoalBlocked",
     "InvalidEnvironment",
@@ -74,6 +80,8 @@ __all__ = [
     "Trajectory",
     "Wait",
     "Workspace",
+    "check_fleet",
+    "plan_fleet",
     "polygon",
     "rectangle",
     "verify_fleet",

@@ -49,6 +49,8 @@ class PlannerError(Exception):
     field:
         A JSON path into the environment description (``"obstacles[3].shape.points"``), where the
         fault is in one field.
+    robot_id:
+        In a fleet (:mod:`planner.fleet`), the robot the error is about; ``None`` for one robot.
     """
 
     code: ClassVar[str] = "error"
@@ -60,12 +62,14 @@ class PlannerError(Exception):
         obstacle_id: str | None = None,
         point: tuple[float, float] | None = None,
         field: str | None = None,
+        robot_id: str | None = None,
     ) -> None:
         super().__init__(message)
         self.message = message
         self.obstacle_id = obstacle_id
         self.point = point
         self.field = field
+        self.robot_id = robot_id
 
 
 class InvalidEnvironment(PlannerError):

@@ -1,0 +1,716 @@
+"""Fleets: many robots in one environment, planned one after another, conflict-free by construction.
+
+A fleet (``examples/FORMAT.md``, "Fleets") is a workspace, obstacles and robots, each with its own
+size, speed, start and goal. :func:`plan_fleet` plans them by **prioritised planning**: in priority
+order, each robot is planned by the single-robot planner (:func:`planner.plan`, earliest arrival)
+against the obstacles *and* the robots planned before it, each of which is a moving disc following
+its plan (the format's ``trajectory`` motion) — standing at its start until it leaves and at its
+goal for good once it arrives. The disc of robot ``h`` as robot ``i`` sees it has radius
+``radius_h + max(0, clearance_h - clearance_i)``, so that keeping ``radius_i + clearance_i`` from it
+is keeping the fleet's separation ``radius_h + radius_i + max(clearance_h, clearance_i)``.
+
+The robots not planned yet stand at their starts (the format: a robot occupies its start until it
+departs). The robot being planned first keeps clear of those near its way for the whole horizon, as
+revised prioritised planning does (Čáp et al. 2015), which is what makes a later robot's start
+still free when it sets off. Where it cannot — its goal is such a start (robots trading places), or
+no plan keeps clear — it plans through them, and the robot standing there must then leave in time:
+its own plan, made later against this one, either does or fails. When the single-robot planner
+finds no plan because it cannot stand aside (it bends only at obstacle corners), the robot is
+routed through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot
+passes, where it waits until the way is free.
+
+All robots of one size share one prepared static map (:func:`planner.prepare`); the moving discs are
+per query. When a robot finds no plan under an order, the order is repaired: that robot moves to the
+front and the fleet is planned again, for at most ``max_orders`` orders.
+
+Guarantee
+---------
+Every plan returned is conflict-free by construction: each robot's plan avoids every earlier
+robot's whole timed plan and every obstacle, exactly as the single-robot planner guarantees, so
+:func:`planner.verify_fleet` accepts it. It is *complete only for the orders tried*: prioritised
+planning can miss a fleet plan that exists (a robot planned early may take a way all later robots
+need), and it is *not optimal* in makespan or in the sum of arrival times. Optimal would mean
+searching all robots' timed paths jointly: continuous-time conflict-based search (CCBS, Andreychuk,
+Yakovlev, Surynek, Atzmon & Stern, AIJ 2022) is optimal in the sum of costs over a graph; AA-SIPP(m)
+(Yakovlev & Andreychuk 2017), the prioritised any-angle safe-interval planner this module follows,
+is — like this one — fast, conflict-free and incomplete.
+
+Errors carry the robot they are about (``robot_id``): overlapping starts (``StartBlocked``) or goals
+(``GoalBlocked``) name both robots (``robot_id`` and ``obstacle_id``; robot and obstacle ids share
+one namespace); a robot without a plan even alone is ``NoPath``; one without a plan among the others
+under every order tried is ``NoPath`` saying so; a budget that ran out is ``BudgetExceeded``, never
+``NoPath``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .budget import Budget
+from .checks import check_environment
+from .errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
+from .fleet_verify import FleetMember
+from .geometry import TOUCH_TOL, Array, as_points, point_segment_distance
+from .model import Circle, Environment, Obstacle, Plan, Point, Robot, Wait, Workspace
+from .motion import Trajectory
+from .refuges import refuge_points
+
+if TYPE_CHECKING:
+    from . import Prepared
+
+__all__ = [
+    "FleetRobot",
+    "Fleet",
+    "FleetPlan",
+    "check_fleet",
+    "plan_fleet",
+    "separation",
+    "simplify_rows",
+    "last_visit",
+    "DEFAULT_TIME_BUDGET",
+    "MAX_ORDERS",
+    "REFUGES",
+]
+
+DEFAULT_TIME_BUDGET = 10.0
+"""Seconds a whole fleet may take by default."""
+
+MAX_ORDERS = 8
+"""Priority orders tried at most (the given one and up to seven repairs)."""
+
+REFUGES = 3
+"""Refuges tried at most per robot and order."""
+
+SIMPLIFY = 0.02
+"""How far (as a fraction of the separation) a robot's disc may follow a simplified plan; the disc
+grows by as much (see :func:`simplify_rows`)."""
+
+_MIN_DISC = TOUCH_TOL
+"""Radius of a robot's disc where the separation rule gives it none (a point robot without extra
+clearance): a hair larger than nothing, so the disc is a valid obstacle; conservative by 1e-6 m."""
+
+
+@dataclass(frozen=True, slots=True)
+class FleetRobot:
+    """One robot of a fleet: ``id``, its disc and speed, ``start``, ``goal`` and ``priority``
+    (lower plans first; ``None`` plans after every robot with one)."""
+
+    id: str
+    robot: Robot
+    start: Point
+    goal: Point
+    priority: int | None = None
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Fleet:
+    """Several robots in one environment: shared ``obstacles`` and ``workspace``."""
+
+    robots: tuple[FleetRobot, ...]
+    obstacles: tuple[Obstacle, ...] = ()
+    workspace: Workspace | None = None
+
+    def environment(self, robot: FleetRobot) -> Environment:
+        """``robot`` alone among the fleet's obstacles."""
+        return Environment(robot.robot, robot.start, robot.goal, self.obstacles, self.workspace)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class FleetPlan:
+    """A plan per robot (``plans``, in the fleet's order of robots) and the priority ``order`` that
+    produced them.
+
+    ``stats``: ``orders`` tried, robots routed through a ``refuges``, robots that planned
+    ``through_starts`` of robots not yet planned, and per-robot planner calls (``plans``).
+    """
+
+    plans: Mapping[str, Plan]
+    order: tuple[str, ...]
+    compute_ms: float = 0.0
+    stats: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def makespan(self) -> float:
+        """The last arrival, seconds."""
+        return max((p.duration for p in self.plans.values()), default=0.0)
+
+    @property
+    def sum_of_arrivals(self) -> float:
+        """The sum of all robots' arrival times, seconds."""
+        return float(sum(p.duration for p in self.plans.values()))
+
+    def members(self, fleet: Fleet) -> list[FleetMember]:
+        """The fleet's robots with their plans, as :func:`planner.verify_fleet` takes them."""
+        return [FleetMember(r.id, fleet.environment(r), self.plans[r.id]) for r in fleet.robots]
+
+
+def separation(a: Robot, b: Robot) -> float:
+    """The distance two robots' centres keep: ``radius_a + radius_b + max(clearance_a, clearance_b)``."""
+    return a.radius + b.radius + max(a.clearance, b.clearance)
+
+
+def _tag(exc: PlannerError, index: int, robot: FleetRobot) -> PlannerError:
+    """``exc`` about ``robot``: its id set and a robot-relative field made a path into the fleet."""
+    exc.robot_id = robot.id
+    if exc.field is not None and exc.field.split(".")[0].split("[")[0] in ("start", "goal", "robot"):
+        exc.field = f"robots[{index}].{exc.field}"
+    return exc
+
+
+def check_fleet(fleet: Fleet) -> None:
+    """Raise the first problem of ``fleet`` as a whole, then of each robot alone.
+
+    Raises
+    ------
+    InvalidEnvironment
+        No robots (``field="robots"``), a robot id used twice or also an obstacle's
+        (``robots[i].id``), or a robot's own environment breaks the format.
+    StartBlocked, GoalBlocked
+        Two robots' starts (goals) closer than their separation: ``robot_id`` is the later robot,
+        ``obstacle_id`` the earlier; or a robot's start (goal) blocked by an obstacle.
+    """
+    robots = fleet.robots
+    if not robots:
+        raise InvalidEnvironment("a fleet needs at least one robot", field="robots")
+    seen: dict[str, int] = {}
+    obstacle_ids = {o.id for o in fleet.obstacles}
+    for j, r in enumerate(robots):
+        if r.id in seen:
+            raise InvalidEnvironment(
+                f"robots[{j}].id {r.id!r} is not unique (robots[{seen[r.id]}] has it)",
+                field=f"robots[{j}].id",
+                robot_id=r.id,
+            )
+        if r.id in obstacle_ids:
+            raise InvalidEnvironment(
+                f"robots[{j}].id {r.id!r} is also an obstacle's id; robot and obstacle ids share one "
+                "namespace",
+                field=f"robots[{j}].id",
+                robot_id=r.id,
+                obstacle_id=r.id,
+            )
+        seen[r.id] = j
+    for j, r in enumerate(robots):
+        try:
+            check_environment(fleet.environment(r))
+        except PlannerError as exc:
+            raise _tag(exc, j, r) from None
+    for end, error in (("start", StartBlocked), ("goal", GoalBlocked)):
+        pts = np.array([getattr(r, end) for r in robots], dtype=np.float64)
+        for j in range(1, len(robots)):
+            d = np.hypot(*(pts[:j] - pts[j]).T)
+            need = np.array([separation(robots[i].robot, robots[j].robot) for i in range(j)])
+            close = np.flatnonzero(d < need - TOUCH_TOL)
+            if len(close):
+                i = int(close[0])
+                a, b = robots[i], robots[j]
+                raise error(
+                    f"robots {a.id!r} and {b.id!r} have their {end}s {float(d[i]):.6g} m apart, closer "
+                    f"than their separation {float(need[i]):.6g} m",
+                    robot_id=b.id,
+                    obstacle_id=a.id,
+                    point=getattr(b, end),
+                    field=f"robots[{j}].{end}",
+                )
+
+
+def _initial_order(fleet: Fleet) -> tuple[int, ...]:
+    """Robots by priority (lower first; without one, after all with one), ties in fleet order."""
+    robots = fleet.robots
+    return tuple(
+        sorted(
+            range(len(robots)),
+            key=lambda i: (robots[i].priority is None, robots[i].priority or 0, i),
+        )
+    )
+
+
+def _rows(plan: Plan) -> Array:
+    """A plan's waypoints as a trajectory's rows: times strictly increasing from 0."""
+    out: list[list[float]] = []
+    for x, y, t in np.asarray(plan.waypoints, dtype=np.float64).tolist():
+        if out and not t > out[-1][2]:
+            out[-1] = [x, y, out[-1][2]]  # a repeated instant: the later row says where it is
+        else:
+            out.append([x, y, t])
+    rows = np.array(out, dtype=np.float64).reshape(-1, 3)
+    rows[0, 2] = 0.0
+    return rows
+
+
+def simplify_rows(rows: Array, tol: float) -> Array:
+    """Rows ``x, y, t`` of a timed polyline, fewer, that stay within ``tol`` metres of it at every
+    instant (Douglas–Peucker in time: a dropped row is measured against where the kept chord is
+    *at its time*).
+
+    Both motions are linear between the union of their rows' times, so their difference is too and
+    its largest norm is at a row: measuring the dropped rows is exact. A robot's plan bends along
+    the arcs of the exact envelopes in many short steps; its disc, grown by ``tol``, follows the
+    few rows left, conservatively, and the timing layer has far fewer pieces to cut.
+
+    >>> rows = np.array([[0.0, 0.0, 0.0], [1.0, 0.001, 1.0], [2.0, 0.0, 2.0]])
+    >>> simplify_rows(rows, 0.01).tolist()
+    [[0.0, 0.0, 0.0], [2.0, 0.0, 2.0]]
+    """
+    n = len(rows)
+    if n <= 2 or tol <= 0.0:
+        return rows
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = rows[i], rows[j]
+        inner = rows[i + 1 : j]
+        f = ((inner[:, 2] - a[2]) / (b[2] - a[2]))[:, None]
+        off = inner[:, :2] - (a[:2] + f * (b[:2] - a[:2]))
+        dev = np.hypot(off[:, 0], off[:, 1])
+        k = int(np.argmax(dev))
+        if dev[k] > tol:
+            m = i + 1 + k
+            keep[m] = True
+            stack += [(i, m), (m, j)]
+    return rows[keep]
+
+
+def _disc(other: FleetRobot, rows: Array, viewer: Robot, *, simplify: bool = True) -> Obstacle:
+    """``other`` following ``rows`` (``x, y, t``), as the moving disc ``viewer`` must avoid.
+
+    The disc follows the rows simplified to within :data:`SIMPLIFY` of the separation and is grown
+    by as much: conservative, so avoiding it still keeps the separation from the true plan.
+    """
+    radius = other.robot.radius + max(0.0, other.robot.clearance - viewer.clearance)
+    grow = SIMPLIFY * separation(other.robot, viewer) if simplify and len(rows) > 2 else 0.0
+    if grow:
+        rows = simplify_rows(rows, grow)
+    centre = rows[0, :2]
+    disc = Circle(centre, max(radius + grow, _MIN_DISC))
+    return Obstacle(other.id, disc, Trajectory.from_waypoints(centre, rows))
+
+
+def _standing(other: FleetRobot) -> Array:
+    """Rows of a robot that stands at its start for good."""
+    return np.array([[other.start[0], other.start[1], 0.0]])
+
+
+def _shifted(o: Obstacle, t0: float) -> Obstacle:
+    """``o`` as seen from time ``t0`` on, with ``t0`` as its new time 0 (a static one is unchanged).
+
+    A robot that plans its way on from a refuge at time ``t0`` plans in this shifted world.
+    """
+    traj = o.trajectory
+    if traj is None or t0 <= 0.0:
+        return o
+    at = traj.offset_at(t0)
+    later = traj.times > t0
+    times = np.concatenate([[0.0], traj.times[later] - t0])
+    times.setflags(write=False)
+    offsets = as_points(np.vstack([np.zeros((1, 2)), traj.offsets[later] - at]))
+    return Obstacle(o.id, o.shape_at(t0), Trajectory(times, offsets, traj.tail_velocity))
+
+
+def _join(first: Plan, t0: float, then: Plan, lower_bound: float | None, waited_for: str | None) -> Plan:
+    """``first`` (to a place it reaches by ``t0``), a wait there until ``t0`` where it arrives
+    earlier, and ``then`` (planned on from that place with ``t0`` as its time 0), as one plan."""
+    rows = np.asarray(first.waypoints, dtype=np.float64)
+    waits = list(first.waits)
+    arrival = float(rows[-1, 2])
+    if t0 > arrival:
+        here = rows[-1, :2]
+        rows = np.vstack([rows, [[here[0], here[1], t0]]])
+        waits.append(Wait((float(here[0]), float(here[1])), arrival, t0 - arrival, waited_for))
+    later = np.asarray(then.waypoints, dtype=np.float64).copy()
+    later[:, 2] += t0
+    rows = np.vstack([rows, later[1:]])
+    rows.setflags(write=False)
+    waits += [dataclasses.replace(w, t_start=w.t_start + t0) for w in then.waits]
+    stats = {f"first_{k}": v for k, v in first.stats.items()} | {
+        f"then_{k}": v for k, v in then.stats.items()
+    }
+    return Plan(
+        waypoints=rows,
+        waits=_merge_waits(waits),
+        algorithm=then.algorithm,
+        envelope=then.envelope,
+        lower_bound=lower_bound,
+        stats=stats,
+    )
+
+
+def _standing_plan(at: Point, algorithm: str, envelope: str) -> Plan:
+    """The plan of a robot that has not moved yet: at ``at`` at time 0."""
+    rows = np.array([[at[0], at[1], 0.0]])
+    rows.setflags(write=False)
+    return Plan(waypoints=rows, waits=(), algorithm=algorithm, envelope=envelope)
+
+
+def last_visit(rows: Array, point: Array, distance: float) -> tuple[float, bool]:
+    """The last instant a motion (rows ``x, y, t``; standing before the first row and after the
+    last) is closer than ``distance`` to ``point``, and whether it is there for good.
+
+    Exact: on each leg the squared distance is a quadratic in time; ``(-inf, False)`` if never.
+
+    >>> rows = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 10.0]])
+    >>> last_visit(rows, np.array([5.0, 0.0]), 1.0)
+    (6.0, False)
+    """
+    p = np.asarray(point, dtype=np.float64)
+    end = rows[-1]
+    if float(np.hypot(*(end[:2] - p))) < distance:
+        return math.inf, True
+    last = -math.inf
+    for a, b in zip(rows[:-1], rows[1:], strict=True):
+        d, u = a[:2] - p, b[:2] - a[:2]
+        qa, qb, qc = float(u @ u), 2.0 * float(d @ u), float(d @ d) - distance * distance
+        if qa == 0.0:
+            if qc < 0.0:
+                last = max(last, float(b[2]))
+            continue
+        disc = qb * qb - 4.0 * qa * qc
+        if disc <= 0.0:
+            continue
+        s_hi = (-qb + math.sqrt(disc)) / (2.0 * qa)
+        s_lo = (-qb - math.sqrt(disc)) / (2.0 * qa)
+        if s_hi > 0.0 and s_lo < 1.0:
+            last = max(last, float(a[2] + min(s_hi, 1.0) * (b[2] - a[2])))
+    return last, False
+
+
+def _merge_waits(waits: Sequence[Wait]) -> tuple[Wait, ...]:
+    """Waits with back-to-back ones at the same place joined (the refuge's two legs meet there)."""
+    out: list[Wait] = []
+    for w in waits:
+        if out:
+            p = out[-1]
+            if p.position == w.position and abs(p.t_start + p.duration - w.t_start) <= 1e-9:
+                out[-1] = dataclasses.replace(p, duration=p.duration + w.duration)
+                continue
+        out.append(w)
+    return tuple(out)
+
+
+@dataclass(slots=True)
+class _Attempts:
+    """What one robot's attempts under one order came to."""
+
+    timed_out: bool = False
+    last: PlannerError | None = None
+    refuge: bool = False
+    through: bool = False
+    late: bool = False
+
+
+class _Planner:
+    """One fleet's planning state: its maps, budget and the robots' solo plans."""
+
+    def __init__(
+        self,
+        fleet: Fleet,
+        budget: Budget,
+        maps: Mapping[tuple[float, float], Prepared],
+        algorithm: str,
+        envelope: str | None,
+    ) -> None:
+        self.fleet = fleet
+        self.budget = budget
+        self.maps = maps
+        self.algorithm = algorithm
+        self.envelope = envelope
+        self.solo: dict[str, Plan] = {}
+        self.calls = 0
+
+    def plan(self, r: FleetRobot, env: Environment, robots_left: int) -> Plan:
+        """One single-robot plan within this robot's share of what is left of the budget."""
+        from . import plan
+
+        left = self.budget.remaining()
+        if left <= 0.0:
+            raise BudgetExceeded("the fleet's time budget ran out")
+        share = None if math.isinf(left) else max(left / max(robots_left, 1), 1e-3)
+        self.calls += 1
+        return plan(
+            env,
+            algorithm=self.algorithm,
+            envelope=self.envelope,
+            time_budget=share,
+            prepared=self.maps[(r.robot.radius, r.robot.clearance)],
+        )
+
+    def plan_robot(
+        self,
+        r: FleetRobot,
+        before: Sequence[tuple[FleetRobot, Plan]],
+        after: Sequence[FleetRobot],
+        attempts: _Attempts,
+    ) -> Plan | None:
+        """``r``'s plan among the robots planned ``before`` it and those still standing ``after``;
+        ``None`` (with ``attempts`` saying why) when every attempt failed."""
+        fleet = self.fleet
+        discs = tuple(_disc(h, _rows(p), r.robot) for h, p in before)
+        base = fleet.obstacles + discs
+        solo = self.solo[r.id]
+        way = np.asarray(solo.waypoints, dtype=np.float64)[:, :2]
+        goal = np.asarray(r.goal, dtype=np.float64)
+        standing = []
+        for j in after:
+            need = separation(j.robot, r.robot)
+            s = np.asarray(j.start, dtype=np.float64)
+            if float(np.hypot(*(s - goal))) < need + TOUCH_TOL:
+                continue  # r ends where j starts: j has to leave first
+            a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
+            if float(point_segment_distance(s[None, :], a, b).min()) < 2.0 * need:
+                standing.append(_disc(j, _standing(j), r.robot))
+        left = 1 + len(after)
+        tries: list[tuple[Obstacle, ...]] = [base + tuple(standing)] if standing else []
+        tries.append(base)
+        got = None
+        for k, obstacles in enumerate(tries):
+            got = self._try(r, dataclasses.replace(fleet.environment(r), obstacles=obstacles), left, attempts)
+            if got is not None:
+                attempts.through = bool(standing) and k == len(tries) - 1
+                break
+        if got is None and before:
+            got = self._via_refuge(r, before, base, left, attempts, not_before=-math.inf)
+        if got is None:
+            return None
+        # The single-robot planner does not judge what happens after arrival; a fleet does: a
+        # robot parked at its goal must not be in the way of an earlier robot passing it later.
+        park = max(
+            (last_visit(_rows(p), goal, separation(h.robot, r.robot))[0] for h, p in before),
+            default=-math.inf,
+        )
+        if got.duration >= park:
+            return got
+        attempts.late = True
+        return self._via_refuge(r, before, base, left, attempts, not_before=park)
+
+    def _try(self, r: FleetRobot, env: Environment, left: int, attempts: _Attempts) -> Plan | None:
+        try:
+            return self.plan(r, env, left)
+        except (NoPath, StartBlocked, GoalBlocked) as exc:
+            attempts.last = exc
+        except BudgetExceeded as exc:  # a search cap too: no proof, so never reported as no_path
+            attempts.timed_out, attempts.last = True, exc
+            if self.budget.expired():
+                raise
+        return None
+
+    def _via_refuge(
+        self,
+        r: FleetRobot,
+        before: Sequence[tuple[FleetRobot, Plan]],
+        base: tuple[Obstacle, ...],
+        left: int,
+        attempts: _Attempts,
+        *,
+        not_before: float,
+    ) -> Plan | None:
+        """``r`` to a refuge beside its way (or kept at its start), waiting there, then on to its
+        goal, arriving no earlier than ``not_before`` (when the last earlier robot has passed it).
+
+        Leaving the refuge at ``t0`` with ``t0 + |refuge - goal| / speed >= not_before`` arrives in
+        time, since no plan is faster than the straight line. The joined plan is checked by
+        :func:`planner.verify` against the robot's obstacles and discs (the wait in between is
+        new), and dropped if it is not valid.
+        """
+        from .verify import verify
+
+        solo = self.solo[r.id]
+        avoid = [
+            (np.asarray(p.waypoints, dtype=np.float64)[:, :2], separation(h.robot, r.robot))
+            for h, p in before
+        ]
+        spots = refuge_points(
+            np.asarray(solo.waypoints, dtype=np.float64)[:, :2],
+            start=np.asarray(r.start, dtype=np.float64),
+            goal=np.asarray(r.goal, dtype=np.float64),
+            safety=r.robot.safety,
+            separation=max(d for _, d in avoid),
+            avoid=avoid,
+            obstacles=self.fleet.obstacles,
+            workspace=self.fleet.workspace,
+            count=REFUGES,
+        )
+        env = dataclasses.replace(self.fleet.environment(r), obstacles=base)
+        goal = np.asarray(r.goal, dtype=np.float64)
+        blame = max(
+            before, key=lambda hp: last_visit(_rows(hp[1]), goal, separation(hp[0].robot, r.robot))[0]
+        )[0].id
+        places: list[Point] = ([r.start] if math.isfinite(not_before) else []) + spots
+        for spot in places:
+            if spot == r.start:
+                first: Plan | None = _standing_plan(r.start, self.algorithm, solo.envelope)
+            else:
+                first = self._try(r, dataclasses.replace(env, goal=spot), left, attempts)
+            if first is None:
+                continue
+            reach = float(np.hypot(*(goal - np.asarray(spot)))) / r.robot.speed
+            t0 = max(first.duration, not_before - reach + 1e-9)
+            later = tuple(_shifted(o, t0) for o in base)
+            then = self._try(r, dataclasses.replace(env, start=spot, obstacles=later), left, attempts)
+            if then is None:
+                continue
+            joined = _join(first, t0, then, solo.lower_bound, blame)
+            if joined.duration >= not_before and verify(env, joined).ok:
+                attempts.refuge = spot != r.start
+                return joined
+        return None
+
+
+def _prepare_maps(
+    fleet: Fleet,
+    budget: Budget,
+    given: Mapping[tuple[float, float], Prepared] | None,
+    algorithm: str,
+    envelope: str | None,
+) -> dict[tuple[float, float], Prepared]:
+    """One prepared static map per robot size (``radius``, ``clearance``), reusing ``given`` ones."""
+    from . import prepare
+
+    maps = dict(given or {})
+    for j, r in enumerate(fleet.robots):
+        key = (r.robot.radius, r.robot.clearance)
+        if key not in maps:
+            try:
+                left = budget.remaining()
+                maps[key] = prepare(
+                    fleet.environment(r),
+                    algorithm=algorithm,
+                    envelope=envelope,
+                    time_budget=None if math.isinf(left) else max(left, 1e-3),
+                )
+            except PlannerError as exc:
+                raise _tag(exc, j, r) from None
+    return maps
+
+
+def plan_fleet(
+    fleet: Fleet,
+    *,
+    algorithm: str = "visibility",
+    envelope: str | None = None,
+    time_budget: float | None = DEFAULT_TIME_BUDGET,
+    max_orders: int = MAX_ORDERS,
+    prepared: Mapping[tuple[float, float], Prepared] | None = None,
+) -> FleetPlan:
+    """Plan every robot of ``fleet`` by prioritised planning (see the module docstring).
+
+    Parameters
+    ----------
+    fleet:
+        The robots, obstacles and workspace.
+    algorithm, envelope:
+        The single-robot planner each robot is planned with (as :func:`planner.plan`).
+    time_budget:
+        Seconds for the whole fleet (``None``: unlimited): preparing, every robot, every repair.
+        Each robot's planner call gets what is left divided by the robots still to plan.
+    max_orders:
+        Priority orders tried at most, the first included (``>= 1``).
+    prepared:
+        Static maps already prepared (:func:`planner.prepare` of the fleet's obstacles and
+        workspace), keyed by the robot size ``(radius, clearance)`` they were prepared for; the
+        others are prepared here, one per size.
+
+    Returns
+    -------
+    FleetPlan
+        A plan for every robot, together conflict-free; ``compute_ms`` is this call's wall time.
+
+    Raises
+    ------
+    InvalidEnvironment, StartBlocked, GoalBlocked
+        From :func:`check_fleet`, naming the robot(s) and the field.
+    NoPath
+        A robot has no plan even alone (``robot_id``), or none among the others under any of the
+        orders tried (the message says which, and that prioritised planning is not complete).
+    BudgetExceeded
+        ``time_budget`` ran out (``robot_id``: the robot being planned then), or a robot's search
+        stopped at its work cap under every order.
+    """
+    started = time.perf_counter()
+    if max_orders < 1:
+        raise ValueError("max_orders must be at least 1")
+    check_fleet(fleet)
+    budget = Budget(time_budget)
+    robots = fleet.robots
+    index = {r.id: i for i, r in enumerate(robots)}
+    planner_ = _Planner(
+        fleet, budget, _prepare_maps(fleet, budget, prepared, algorithm, envelope), algorithm, envelope
+    )
+    for j, r in enumerate(robots):
+        try:
+            planner_.solo[r.id] = planner_.plan(r, fleet.environment(r), len(robots) - j)
+        except BudgetExceeded as exc:
+            raise _tag(_budget_error(exc, budget), j, r) from None
+        except PlannerError as exc:
+            raise _tag(exc, j, r) from None
+    order = _initial_order(fleet)
+    tried: set[tuple[int, ...]] = set()
+    stats = {"orders": 0, "refuges": 0, "through_starts": 0}
+    while True:
+        tried.add(order)
+        stats["orders"] += 1
+        done: list[tuple[FleetRobot, Plan]] = []
+        failed: tuple[int, _Attempts] | None = None
+        refuges = through = 0
+        for k, i in enumerate(order):
+            r = robots[i]
+            attempts = _Attempts()
+            try:
+                got = planner_.plan_robot(r, done, [robots[j] for j in order[k + 1 :]], attempts)
+            except BudgetExceeded as exc:
+                raise _tag(_budget_error(exc, budget), i, r) from None
+            if got is None:
+                failed = (k, attempts)
+                break
+            done.append((r, got))
+            refuges += attempts.refuge
+            through += attempts.through
+        if failed is None:
+            stats["refuges"], stats["through_starts"] = refuges, through
+            stats["plans"] = planner_.calls
+            plans = {r.id: p for r, p in done}
+            return FleetPlan(
+                plans=MappingProxyType({r.id: plans[r.id] for r in robots}),
+                order=tuple(robots[i].id for i in order),
+                compute_ms=(time.perf_counter() - started) * 1000.0,
+                stats=MappingProxyType(stats),
+            )
+        k, attempts = failed
+        i = order[k]
+        repaired = (i, *(j for j in order if j != i))
+        if k == 0 or repaired in tried or len(tried) >= max_orders:
+            raise _tag(_failure(robots[i], attempts, len(tried)), index[robots[i].id], robots[i])
+        order = repaired
+
+
+def _budget_error(exc: BudgetExceeded, budget: Budget) -> BudgetExceeded:
+    """The fleet's own timeout when its budget ran out, else the robot's (a search cap, say)."""
+    if budget.expired() or budget.remaining() <= 0.0:
+        return BudgetExceeded(f"the fleet's time budget of {budget.seconds:g} s ran out")
+    return exc
+
+
+def _failure(r: FleetRobot, attempts: _Attempts, orders: int) -> PlannerError:
+    """The error of a robot that found no plan under the last of ``orders`` orders."""
+    tried = f"under the {orders} priority order{'s' if orders > 1 else ''} tried"
+    if attempts.timed_out:
+        return BudgetExceeded(
+            f"robot {r.id!r}: the search stopped before it was done {tried} "
+            f"({attempts.last.message if attempts.last else 'no detail'}); a fleet plan may exist"
+        )
+    why = f" ({attempts.last.message})" if attempts.last is not None else ""
+    return NoPath(
+        f"robot {r.id!r} has a plan alone but none that keeps clear of the robots planned before "
+        f"it, {tried}{why}; prioritised planning is not complete, so a fleet plan may still exist"
+    )

@@ -1,0 +1,158 @@
+"""Refuges: places beside a robot's way where it can stand aside while another robot passes.
+
+The single-robot planner bends only at the static map's vertices and at stopping points of the
+moving obstacles' envelopes (:mod:`planner.sipp`), so a robot meeting another head-on in a corridor
+with a passing bay finds no place *inside* the bay to wait: the bay's corners are too close to the
+corridor. The fleet planner (:mod:`planner.fleet`) then routes the robot through a refuge — first to
+the refuge, then on to its goal, waiting there as long as it must.
+
+A refuge is a point off the robot's shortest path, at a few multiples of the robots' separation to
+either side of it, that is
+
+- inside the workspace and at least ``radius + clearance`` (plus a margin) from every static
+  obstacle, so the robot may stand there;
+- farther than the required separation (plus the margin) from every path of the robots that are
+  to be avoided, their parking places included, so no such robot ever drives over it;
+
+ranked by the detour through it, ``|start - refuge| + |refuge - goal|``, and spaced so that the few
+tried are different places. Pure geometry on plain arrays: whether the robot can get there in time
+is the planner's question.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .geometry import Array, point_segment_distance
+from .model import Obstacle, Workspace
+
+__all__ = ["refuge_points", "OFFSETS", "MAX_SAMPLES"]
+
+OFFSETS = (1.5, 2.0, 3.0, 4.0)
+"""Distances of candidate refuges from the path, in multiples of the largest separation."""
+
+MAX_SAMPLES = 200
+"""At most this many places along the path are tried (the path is sampled more coarsely when
+it is long)."""
+
+
+def _samples(path: Array, step: float) -> tuple[Array, Array]:
+    """Points every ``step`` metres along ``path`` (at most :data:`MAX_SAMPLES`) and unit normals."""
+    pts, normals = [], []
+    seg = np.diff(path, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    total = float(lengths.sum())
+    if total <= 0.0:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    step = max(step, total / MAX_SAMPLES)
+    for a, d, n in zip(path[:-1], seg, lengths, strict=True):
+        if n <= 0.0:
+            continue
+        u = d / n
+        k = max(1, int(np.ceil(n / step)))
+        for f in (np.arange(k) + 0.5) / k:
+            pts.append(a + f * d)
+            normals.append((-u[1], u[0]))
+    return np.array(pts), np.array(normals)
+
+
+def _clear_of_static(points: Array, obstacles: Sequence[Obstacle], keep: float) -> Array:
+    """Mask of ``points`` at least ``keep`` from every static obstacle (bounding boxes first)."""
+    ok = np.ones(len(points), dtype=bool)
+    for o in obstacles:
+        if o.is_moving:
+            continue
+        x0, y0, x1, y1 = o.shape.bounds
+        near = (
+            ok
+            & (points[:, 0] > x0 - keep)
+            & (points[:, 0] < x1 + keep)
+            & (points[:, 1] > y0 - keep)
+            & (points[:, 1] < y1 + keep)
+        )
+        if near.any():
+            idx = np.flatnonzero(near)
+            ok[idx[o.shape.distance(points[idx]) < keep]] = False
+    return ok
+
+
+def _clear_of_paths(points: Array, paths: Sequence[tuple[Array, float]]) -> Array:
+    """Mask of ``points`` farther than each path's distance from that path (a polyline, or a point)."""
+    ok = np.ones(len(points), dtype=bool)
+    for poly, keep in paths:
+        poly = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+        a, b = (poly[:-1], poly[1:]) if len(poly) > 1 else (poly, poly)
+        d = point_segment_distance(points[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+        ok &= d >= keep
+    return ok
+
+
+def refuge_points(
+    path: Array,
+    *,
+    start: Array,
+    goal: Array,
+    safety: float,
+    separation: float,
+    avoid: Sequence[tuple[Array, float]],
+    obstacles: Sequence[Obstacle],
+    workspace: Workspace | None,
+    count: int = 3,
+) -> list[tuple[float, float]]:
+    """Up to ``count`` refuges beside ``path`` (see module docstring), best first.
+
+    Parameters
+    ----------
+    path:
+        ``(n, 2)`` the robot's shortest path, metres.
+    start, goal:
+        ``(2,)`` its ends (the detour through a refuge is measured from them).
+    safety:
+        The robot's ``radius + clearance``, metres: the distance it keeps from static obstacles.
+    separation:
+        The largest required separation from the robots in ``avoid``, metres: the unit of the
+        offsets (:data:`OFFSETS`) and of the spacing between refuges.
+    avoid:
+        ``(polyline (k, 2), distance)`` per robot to keep clear of: its whole path, parking place
+        included, and the separation it requires.
+    obstacles:
+        The environment's obstacles (the static ones count).
+    workspace:
+        Where the robot's centre may be, if bounded.
+    """
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    if len(path) < 2 or separation <= 0.0 or count <= 0:
+        return []
+    margin = 0.05 * separation + 1e-3
+    along, normals = _samples(path, 0.5 * separation)
+    if not len(along):
+        return []
+    offsets = np.array(OFFSETS) * separation
+    cand = np.concatenate(
+        [along[:, None, :] + side * offsets[None, :, None] * normals[:, None, :] for side in (1.0, -1.0)]
+    ).reshape(-1, 2)
+    if workspace is not None:
+        w = workspace
+        inside = (
+            (cand[:, 0] >= w.min_x)
+            & (cand[:, 0] <= w.max_x)
+            & (cand[:, 1] >= w.min_y)
+            & (cand[:, 1] <= w.max_y)
+        )
+        cand = cand[inside]
+    cand = cand[_clear_of_paths(cand, [(p, d + margin) for p, d in avoid])]
+    cand = cand[_clear_of_static(cand, obstacles, safety + margin)]
+    if not len(cand):
+        return []
+    s, g = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    detour = np.hypot(*(cand - s).T) + np.hypot(*(cand - g).T)
+    chosen: list[Array] = []
+    for i in np.argsort(detour, kind="stable"):
+        p = cand[i]
+        if all(float(np.hypot(*(p - q))) >= 2.0 * separation for q in chosen):
+            chosen.append(p)
+            if len(chosen) == count:
+                break
+    return [(float(p[0]), float(p[1])) for p in chosen]

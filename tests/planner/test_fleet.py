@@ -1,0 +1,258 @@
+"""Specification of :func:`planner.plan_fleet`: prioritised planning, conflict-free by construction.
+
+Every fleet plan produced here goes through :func:`planner.verify_fleet` (``tests/fleets.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+import planner
+from planner import Fleet, FleetRobot, Obstacle, Robot, Workspace, rectangle
+from planner.fleet import separation, simplify_rows
+from tests.fleets import assert_valid_fleet_plan
+from tests.scenarios import FLEET_NAMES, load_document, load_fleet
+
+R = Robot(radius=0.3, clearance=0.1, speed=1.0)
+
+FULL_FLEETS = os.environ.get("DETOUR_FULL_FLEETS") == "1"
+PREFIX = {"fleet-paper-10": 5, "fleet-scale-100-25": 10}
+"""Robots planned of the two large scenarios in the default run (the first, in the file's order).
+
+Each robot's plan among tens of moving discs takes up to seconds while the timing layer is Python,
+so the whole of ``fleet-paper-10`` takes about half a minute and ``fleet-scale-100-25`` about three
+on this machine: beyond the suite's budget. ``DETOUR_FULL_FLEETS=1`` plans them whole, unbudgeted
+(marked slow); once the timing layer is compiled they belong in the default run."""
+
+
+def _fleet_cases() -> list[object]:
+    cases: list[object] = []
+    for name in FLEET_NAMES:
+        cases.append(pytest.param(name, PREFIX.get(name), id=name))
+        if name in PREFIX:
+            skip = pytest.mark.skipif(not FULL_FLEETS, reason="whole large fleet: DETOUR_FULL_FLEETS=1")
+            cases.append(pytest.param(name, None, id=f"{name}-whole", marks=[pytest.mark.slow, skip]))
+    return cases
+
+
+@pytest.mark.parametrize(("name", "robots"), _fleet_cases())
+def test_every_fleet_scenario_plans_and_verifies(name: str, robots: int | None) -> None:
+    fleet = load_fleet(name)
+    assert load_document(name)["expect"]["reachable"]
+    if robots is not None:
+        fleet = dataclasses.replace(fleet, robots=fleet.robots[:robots])
+    result = planner.plan_fleet(fleet, time_budget=None if robots is None and name in PREFIX else 30.0)
+    assert_valid_fleet_plan(fleet, result)
+    assert result.stats["orders"] >= 1
+    if name == "fleet-cross":  # each goal is another robot's start: that one left in time
+        for r in fleet.robots:
+            other = next(o for o in fleet.robots if o.start == r.goal)
+            w = result.plans[other.id].waypoints
+            left = w[np.flatnonzero(np.hypot(*(w[:, :2] - other.start).T) > 0.7)[0], 2]
+            assert left < result.plans[r.id].duration
+
+
+def test_swap_one_robot_steps_into_the_bay_while_the_other_passes() -> None:
+    """The corridor is too narrow to pass (its free band is 0.4 m wide, the robots keep 0.7 m):
+    one robot must stand aside in the bay (x 9..11, above y = 2.2) — no obstacle corner is deep
+    enough in it, so the fleet planner routes it through a refuge there."""
+    fleet = load_fleet("fleet-swap")
+    result = planner.plan_fleet(fleet, time_budget=30.0)
+    assert_valid_fleet_plan(fleet, result)
+    assert result.stats["refuges"] == 1
+    first, second = (result.plans[i].waypoints for i in result.order)
+    # The instant they pass each other (their x equal), the second is in the bay, above the first.
+    ts = np.linspace(0.0, result.makespan, 20001)
+    dx = np.interp(ts, first[:, 2], first[:, 0]) - np.interp(ts, second[:, 2], second[:, 0])
+    k = int(np.flatnonzero(np.sign(dx[:-1]) != np.sign(dx[1:]))[0])
+    x, y = np.interp(ts[k], second[:, 2], second[:, 0]), np.interp(ts[k], second[:, 2], second[:, 1])
+    assert 9.0 < x < 11.0 and y >= 1.6 + 0.7 - 1e-6
+    # The first drives straight through: its arrival is its lower bound.
+    assert result.plans[result.order[0]].duration == pytest.approx(18.0)
+
+
+def test_priorities_set_the_first_order_and_no_priority_plans_last() -> None:
+    robots = (
+        FleetRobot("c", R, (1.0, 1.0), (1.0, 9.0)),
+        FleetRobot("b", R, (3.0, 1.0), (3.0, 9.0), priority=5),
+        FleetRobot("a", R, (5.0, 1.0), (5.0, 9.0), priority=-1),
+    )
+    fleet = Fleet(robots, workspace=Workspace(0, 0, 10, 10))
+    result = planner.plan_fleet(fleet)
+    assert result.order == ("a", "b", "c")
+    assert_valid_fleet_plan(fleet, result)
+
+
+def _dead_end() -> Fleet:
+    """A dead-end corridor (free band y 0..0.9 right of x = 2): ``near`` parks in it at x = 4,
+    3 s after it sets off; ``far`` must pass there to x = 10 — impossible once ``near`` has parked,
+    and it cannot get there first."""
+    wall = Obstacle("roof", rectangle((2.0, 1.3), (12.0, 4.0)))
+    robots = (
+        FleetRobot("near", R, (1.0, 0.45), (4.0, 0.45), priority=0),
+        FleetRobot("far", R, (0.5, 3.5), (10.0, 0.45), priority=1),
+    )
+    return Fleet(robots, (wall,), Workspace(0.0, 0.0, 12.0, 4.0))
+
+
+def test_a_robot_blocked_under_the_given_order_is_moved_earlier() -> None:
+    fleet = _dead_end()
+    result = planner.plan_fleet(fleet, time_budget=30.0)
+    assert result.order == ("far", "near") and result.stats["orders"] == 2
+    assert_valid_fleet_plan(fleet, result)
+
+
+def test_with_one_order_only_the_blocked_robot_is_named_and_no_path_says_why() -> None:
+    with pytest.raises(planner.NoPath) as err:
+        planner.plan_fleet(_dead_end(), time_budget=30.0, max_orders=1)
+    assert err.value.robot_id == "far"
+    assert "under the 1 priority order tried" in err.value.message and "not complete" in err.value.message
+
+
+def test_a_robot_without_a_plan_even_alone_is_no_path_naming_it() -> None:
+    ring = tuple(
+        Obstacle(f"w{i}", rectangle(lo, hi))
+        for i, (lo, hi) in enumerate(
+            [((7, 7), (9, 7.2)), ((7, 8.8), (9, 9)), ((7, 7), (7.2, 9)), ((8.8, 7), (9, 9))]
+        )
+    )
+    robots = (FleetRobot("free", R, (1.0, 1.0), (3.0, 1.0)), FleetRobot("shut", R, (1.0, 3.0), (8.0, 8.0)))
+    with pytest.raises(planner.NoPath) as err:
+        planner.plan_fleet(Fleet(robots, ring, Workspace(0, 0, 10, 10)))
+    assert err.value.robot_id == "shut"
+
+
+def test_a_budget_that_runs_out_is_a_timeout_naming_the_robot_not_no_path() -> None:
+    fleet = load_fleet("fleet-cross")
+    with pytest.raises(planner.BudgetExceeded) as err:
+        planner.plan_fleet(fleet, time_budget=0.05)
+    assert not isinstance(err.value, planner.NoPath)
+    assert err.value.robot_id in {r.id for r in fleet.robots}
+
+
+def _pair(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> Fleet:
+    return Fleet(
+        (FleetRobot("a", R, a[:2], a[2:]), FleetRobot("b", R, b[:2], b[2:])),
+        workspace=Workspace(0, 0, 10, 10),
+    )
+
+
+def test_overlapping_starts_are_start_blocked_naming_both_robots() -> None:
+    with pytest.raises(planner.StartBlocked) as err:
+        planner.plan_fleet(_pair((1, 1, 9, 9), (1.5, 1, 9, 1)))
+    e = err.value
+    assert (e.robot_id, e.obstacle_id, e.field) == ("b", "a", "robots[1].start")
+    assert "'a'" in e.message and "'b'" in e.message
+
+
+def test_overlapping_goals_are_goal_blocked_naming_both_robots() -> None:
+    with pytest.raises(planner.GoalBlocked) as err:
+        planner.plan_fleet(_pair((1, 1, 9, 9), (5, 1, 9, 9.6)))
+    assert (err.value.robot_id, err.value.obstacle_id, err.value.field) == ("b", "a", "robots[1].goal")
+
+
+def test_robots_exactly_their_separation_apart_may_start_side_by_side() -> None:
+    gap = separation(R, R)
+    fleet = _pair((1, 1, 1, 9), (1 + gap, 1, 1 + gap, 9))
+    assert_valid_fleet_plan(fleet, planner.plan_fleet(fleet))
+
+
+def test_an_empty_fleet_duplicate_ids_and_shared_ids_are_invalid_naming_the_field() -> None:
+    with pytest.raises(planner.InvalidEnvironment) as err:
+        planner.plan_fleet(Fleet(()))
+    assert err.value.field == "robots"
+    twice = _pair((1, 1, 9, 9), (5, 1, 5, 9))
+    twice = dataclasses.replace(twice, robots=(twice.robots[0], dataclasses.replace(twice.robots[1], id="a")))
+    with pytest.raises(planner.InvalidEnvironment) as err:
+        planner.plan_fleet(twice)
+    assert (err.value.field, err.value.robot_id) == ("robots[1].id", "a")
+    shared = dataclasses.replace(
+        _pair((1, 1, 9, 9), (5, 1, 5, 9)), obstacles=(Obstacle("b", rectangle((3, 5), (4, 6))),)
+    )
+    with pytest.raises(planner.InvalidEnvironment) as err:
+        planner.plan_fleet(shared)
+    assert err.value.field == "robots[1].id"
+
+
+def test_a_robots_own_errors_name_it_and_its_field_in_the_fleet() -> None:
+    block = (Obstacle("box", rectangle((8.5, 8.5), (9.5, 9.5))),)
+    fleet = dataclasses.replace(_pair((1, 1, 1, 9), (5, 1, 9, 9)), obstacles=block)
+    with pytest.raises(planner.GoalBlocked) as err:
+        planner.plan_fleet(fleet)
+    assert (err.value.robot_id, err.value.obstacle_id, err.value.field) == ("b", "box", "robots[1].goal")
+    outside = _pair((1, 1, 1, 9), (5, 1, 11, 9))
+    with pytest.raises(planner.InvalidEnvironment) as err:
+        planner.plan_fleet(outside)
+    assert (err.value.robot_id, err.value.field) == ("b", "robots[1].goal")
+
+
+def test_mixed_sizes_keep_the_larger_clearance() -> None:
+    small, big = Robot(0.1, 0.0, 1.0), Robot(0.4, 0.5, 0.5)
+    robots = (
+        FleetRobot("big", big, (1.0, 5.0), (9.0, 5.0)),
+        FleetRobot("small", small, (5.0, 1.0), (5.0, 9.0)),
+    )
+    fleet = Fleet(robots, workspace=Workspace(0, 0, 10, 10))
+    result = planner.plan_fleet(fleet)
+    assert_valid_fleet_plan(fleet, result)
+    report = planner.verify_fleet(result.members(fleet))
+    assert report.min_separation >= -1e-6  # measured against 0.1 + 0.4 + 0.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(0, 10), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=12),
+    st.floats(0.0, 0.5),
+)
+def test_a_simplified_trajectory_stays_within_its_tolerance_at_every_instant(steps, tol) -> None:  # type: ignore[no-untyped-def]
+    rows = [[0.0, 0.0, 0.0]]
+    for dt, dx, dy in steps:
+        rows.append([rows[-1][0] + dx, rows[-1][1] + dy, rows[-1][2] + dt + 1e-3])
+    w = np.array(rows)
+    s = simplify_rows(w, tol)
+    assert (s[0] == w[0]).all() and (s[-1] == w[-1]).all()
+    ts = np.linspace(0, w[-1, 2], 2001)
+    gap = np.hypot(
+        np.interp(ts, w[:, 2], w[:, 0]) - np.interp(ts, s[:, 2], s[:, 0]),
+        np.interp(ts, w[:, 2], w[:, 1]) - np.interp(ts, s[:, 2], s[:, 1]),
+    )
+    assert gap.max() <= tol + 1e-9
+
+
+@st.composite
+def small_fleets(draw: st.DrawFn) -> Fleet:
+    n = draw(st.integers(1, 3))
+    boxes = []
+    for i in range(draw(st.integers(0, 3))):
+        x, y = draw(st.floats(1.0, 8.0)), draw(st.floats(1.0, 8.0))
+        boxes.append(
+            Obstacle(
+                f"box{i}", rectangle((x, y), (x + draw(st.floats(0.3, 2.0)), y + draw(st.floats(0.3, 2.0))))
+            )
+        )
+    robots = []
+    for i in range(n):
+        robot = Robot(draw(st.floats(0.0, 0.4)), draw(st.floats(0.0, 0.2)), draw(st.floats(0.3, 1.5)))
+        p = lambda: (draw(st.floats(0.0, 10.0)), draw(st.floats(0.0, 10.0)))  # noqa: E731
+        robots.append(FleetRobot(f"r{i}", robot, p(), p(), draw(st.none() | st.integers(0, 3))))
+    return Fleet(tuple(robots), tuple(boxes), Workspace(0.0, 0.0, 10.0, 10.0))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_fleets())
+def test_random_small_fleets_plan_validly_or_fail_naming_a_robot(fleet: Fleet) -> None:
+    try:
+        result = planner.plan_fleet(fleet, time_budget=1.0)
+    except planner.PlannerError as exc:
+        event(exc.code)
+        assert exc.code in ("start_blocked", "goal_blocked", "no_path", "timeout", "invalid")
+        assert exc.robot_id in {r.id for r in fleet.robots}
+        return
+    event(f"planned {len(fleet.robots)} robots")
+    assert_valid_fleet_plan(fleet, result)
