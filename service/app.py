@@ -28,6 +28,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import planner
 from schemas.convert import error_document
+from schemas.fleet import is_fleet_document
 
 from .errors import (
     HTTP_STATUS_CODES,
@@ -39,6 +40,7 @@ from .errors import (
     request_id_of,
 )
 from .examples import BUNDLED_EXAMPLES, read_examples
+from .fleet_http import build_fleet_router
 from .http import Readiness, ServiceState, build_router, document_response
 from .metrics import Metrics
 from .middleware import ServiceMiddleware
@@ -53,10 +55,13 @@ logger = logging.getLogger(__name__)
 _MAX_SUMMARY = 120
 
 
-def load_examples(folder: Path | None = None) -> dict[str, Example]:
-    """OpenAPI example objects of the scenario files in ``folder`` (a scenario posts as it is)."""
+def load_examples(folder: Path | None = None, *, fleets: bool = False) -> dict[str, Example]:
+    """OpenAPI example objects of the scenario files in ``folder`` (a scenario posts as it is):
+    the single-robot ones, or with ``fleets`` the fleet documents (``POST /v1/fleet/plan``)."""
     examples: dict[str, Example] = {}
     for name, document in read_examples(folder).items():
+        if is_fleet_document(document) != fleets:
+            continue
         summary = str(document.get("description") or name)
         if len(summary) > _MAX_SUMMARY:
             summary = summary[: _MAX_SUMMARY - 1] + "…"
@@ -164,6 +169,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.detour = ServiceState(settings=settings, metrics=metrics)
     app.include_router(build_router(load_examples(settings.examples_dir)))
+    app.include_router(build_fleet_router(load_examples(settings.examples_dir, fleets=True)))
     app.include_router(viewer_router)
     _install_exception_handlers(app)
     app.add_middleware(

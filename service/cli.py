@@ -2,9 +2,10 @@
 
 ``detour plan SCENARIO.json`` prints the very document ``POST /v1/plan`` would answer (it goes
 through the same core), to stdout or to ``-o FILE``; on failure that document is the error document,
-and one human line goes to stderr. Exit status: 0 plan, 1 ``no_path``, 2 bad input (``invalid``,
-``start_blocked``, ``goal_blocked``, ``too_large``, an unreadable file), 3 ``timeout``, 4 an
-internal error.
+and one human line goes to stderr. A fleet document (``robots`` instead of ``robot``, FORMAT.md
+"Fleets") is answered as ``POST /v1/fleet/plan`` would (:mod:`service.fleet`). Exit status: 0
+plan, 1 ``no_path``, 2 bad input (``invalid``, ``start_blocked``, ``goal_blocked``, ``too_large``,
+an unreadable file), 3 ``timeout``, 4 an internal error.
 
 ``detour compare SCENARIO.json`` plans with both planners and prints them side by side.
 
@@ -30,7 +31,9 @@ from typing import Any
 import pydantic_core
 from pydantic import ValidationError
 
-from . import core
+from schemas.fleet import is_fleet_document
+
+from . import core, fleet
 from .errors import CODES, InvalidRequest, MalformedBody, error_outcome
 from .render_cli import CannotRender, add_cli, add_svg_option, write_plan_svg
 from .settings import Settings, get_settings
@@ -79,6 +82,8 @@ def plan_file(
         options.update({k: v for k, v in flags.items() if v is not None})
         if options:
             obj["planner"] = options
+    if is_fleet_document(obj):
+        return fleet.handle_fleet_object(obj, settings=settings)
     return core.handle_plan_object(obj, settings=settings)
 
 
@@ -92,6 +97,11 @@ def _write(document: dict[str, Any], output: Path | None) -> None:
 
 def _summary(document: dict[str, Any]) -> str:
     error = document.get("error")
+    if error is None and "robots" in document:
+        return (
+            f"fleet plan of {len(document['robots'])} robots: makespan {document['makespan']:.3f} s, "
+            f"sum of arrivals {document['sum_of_arrivals']:.3f} s, {document['compute_ms']:.2f} ms"
+        )
     if error is None:
         return (
             f"plan ({document['algorithm']}, {document['envelope']}): {document['length']:.3f} m, "
@@ -99,7 +109,8 @@ def _summary(document: dict[str, Any]) -> str:
             f"{document['compute_ms']:.2f} ms"
         )
     obstacle = f" (obstacle {error['obstacle']!r})" if error.get("obstacle") else ""
-    return f"{error['code']}: {error['message']}{obstacle}"
+    robot = f" (robot {error['robot']!r})" if error.get("robot") else ""
+    return f"{error['code']}: {error['message']}{robot}{obstacle}"
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:

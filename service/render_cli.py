@@ -23,8 +23,10 @@ from typing import Any
 from pydantic import ValidationError
 
 from schemas.convert import json_path
+from schemas.fleet import is_fleet_document
 
 from .render import render_from_documents
+from .render_fleet import render_fleet_from_documents
 
 __all__ = ["CannotRender", "add_cli", "add_svg_option", "write_plan_svg", "render_files"]
 
@@ -50,12 +52,14 @@ def _render(scenario_doc: Any, plan_doc: Any, scenario: Path, plan: Path | None)
     if plan_doc is not None and not isinstance(plan_doc, dict):
         raise CannotRender(f"{plan} is not a JSON object")
     try:
+        if is_fleet_document(scenario_doc):  # a fleet: one colour per robot
+            return render_fleet_from_documents(scenario_doc, plan_doc)
         return render_from_documents(scenario_doc, plan_doc)
     except ValidationError as exc:
         first = exc.errors()[0]
         where = json_path(first["loc"])
-        # the title says which model failed: the scenario (PlanRequest) or the plan document
-        source = scenario if exc.title == "PlanRequest" else plan
+        # the title says which model failed: the scenario (PlanRequest, FleetRequest) or the plan
+        source = scenario if exc.title in ("PlanRequest", "FleetRequest") else plan
         detail = f"{where}: {first['msg']}" if where else first["msg"]
         raise CannotRender(f"{source}: {detail}") from None
 

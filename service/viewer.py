@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.convert import error_document, plan_from_document, to_environment
 from schemas.environment import PlanRequest
+from schemas.fleet import is_fleet_document
 from schemas.plan import PlanDocument
 
 from . import core
@@ -71,6 +72,9 @@ class ExampleOut(BaseModel):
     description: str | None
     obstacles: int = Field(description="number of obstacles")
     moving: int = Field(description="how many of them move")
+    robots: int | None = Field(
+        None, description="a fleet (POST /v1/fleet/plan): its number of robots; absent for one robot"
+    )
 
 
 class ExampleList(BaseModel):
@@ -91,12 +95,16 @@ def _summary(name: str, document: dict[str, Any]) -> dict[str, Any]:
     obstacles = document.get("obstacles")
     obstacles = obstacles if isinstance(obstacles, list) else []
     description = document.get("description")
-    return {
+    summary = {
         "name": name,
         "description": description if isinstance(description, str) else None,
         "obstacles": len(obstacles),
         "moving": sum(1 for o in obstacles if isinstance(o, dict) and o.get("motion") is not None),
     }
+    robots = document.get("robots")
+    if is_fleet_document(document) and isinstance(robots, list):
+        summary["robots"] = len(robots)
+    return summary
 
 
 def _static(name: str) -> Response:

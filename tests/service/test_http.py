@@ -20,7 +20,7 @@ from service.errors import INTERNAL_MESSAGE
 from service.metrics import Metrics
 from service.middleware import ServiceMiddleware
 from service.settings import Settings
-from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
+from tests.scenarios import FLEET_NAMES, SCENARIO_NAMES, load_document, load_environment
 
 from .conftest import MakeClient
 from .helpers import PLANNING_HEADERS, assert_error, assert_valid_plan, error_body
@@ -71,6 +71,8 @@ def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: Te
         "/v1/plan",
         "/v1/plan/batch",
         "/v1/plan.svg",
+        "/v1/fleet/plan",
+        "/v1/fleet/plan.svg",
         "/v1/examples",
         "/v1/examples/{name}",
         "/healthz",
@@ -79,6 +81,8 @@ def test_openapi_documents_every_route_with_the_scenarios_as_examples(client: Te
     }
     body = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]
     assert set(body["examples"]) == set(SCENARIO_NAMES)
+    fleet_body = spec["paths"]["/v1/fleet/plan"]["post"]["requestBody"]["content"]["application/json"]
+    assert set(fleet_body["examples"]) == set(FLEET_NAMES)
     assert body["examples"]["paper-static"]["value"] == load_document("paper-static")
     responses = spec["paths"]["/v1/plan"]["post"]["responses"]
     assert set(responses) == {"200", "401", "408", "413", "415", "422", "431", "500", "503"}

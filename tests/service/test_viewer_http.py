@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 
 from schemas.plan import ErrorDocument
 from service.viewer import SVG_MEDIA_TYPE
-from tests.scenarios import EXAMPLES, SCENARIO_NAMES, load_document
+from tests.scenarios import EXAMPLES, FLEET_NAMES, SCENARIO_NAMES, load_document
 
 from .helpers import PLANNING_HEADERS, error_body
 
@@ -127,7 +127,10 @@ def test_examples_lists_the_bundled_scenarios(viewer_client: TestClient) -> None
     assert response.status_code == 200
     document = response.json()
     assert document["status"] == "ok"
-    assert [e["name"] for e in document["examples"]] == SCENARIO_NAMES
+    assert [e["name"] for e in document["examples"]] == sorted(SCENARIO_NAMES + FLEET_NAMES)
+    assert {e["name"]: e["robots"] for e in document["examples"] if "robots" in e} == {
+        n: len(load_document(n)["robots"]) for n in FLEET_NAMES
+    }
     partial = next(e for e in document["examples"] if e["name"] == "paper-partial")
     scenario = load_document("paper-partial")
     assert partial == {
