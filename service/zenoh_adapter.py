@@ -10,7 +10,11 @@ What a replica declares (keys in :mod:`service.zenoh_keys`, prefix ``detour`` by
   withdrawn first on shutdown, so the live set never names a replica that cannot answer;
 * subscriber ``detour/robots/*/request`` — each replica answers only the robots it owns by
   rendezvous hashing of the robot id over the live replica set (:mod:`service.replicas`), on
-  ``detour/robots/<robot>/plan``.
+  ``detour/robots/<robot>/plan``;
+* fleets (:mod:`service.fleet`): queryable ``detour/fleet/plan`` (``complete``, every replica),
+  and subscriber ``detour/fleets/*/request`` — the replica owning the fleet id answers on
+  ``detour/fleets/<fleet>/plan`` and publishes each robot's own plan document on
+  ``detour/robots/<robot>/plan``, where the robot listens anyway.
 
 The replica id is the session's Zenoh id: unique per process, so every uvicorn worker is a replica.
 
@@ -39,7 +43,7 @@ from typing import Any
 import pydantic_core
 import zenoh
 
-from . import core
+from . import core, fleet
 from .errors import Overloaded, TooLarge, error_outcome, request_id_of
 from .metrics import Metrics
 from .replicas import LiveReplicas, owner_of
@@ -51,6 +55,7 @@ __all__ = [
     "Answer",
     "ZenohAdapter",
     "answer",
+    "fleet_answer",
     "refusal",
     "too_large",
     "JSON",
@@ -89,6 +94,12 @@ def answer(payload: bytes, *, settings: Settings, metrics: Metrics | None = None
     return Answer(ok=status == 200, body=body, status=status)
 
 
+def fleet_answer(payload: bytes, *, settings: Settings, metrics: Metrics | None = None) -> Answer:
+    """:func:`answer` for a fleet request: exactly HTTP's ``POST /v1/fleet/plan``."""
+    status, body = fleet.handle_fleet_bytes(payload, settings=settings, observer=metrics)
+    return Answer(ok=status == 200, body=body, status=status)
+
+
 def refusal(payload: bytes, message: str = BUSY_MESSAGE) -> Answer:
     """The ``overloaded`` answer for a request that cannot be queued (cheap: runs on Zenoh's thread).
 
@@ -120,6 +131,8 @@ class _Job:
     query: zenoh.Query | None = None
     reply_key: str = ""
     robot: str | None = None
+    fleet: str | None = None  # a fleet published on detour/fleets/<fleet>/request
+    is_fleet: bool = False  # a fleet request (query or published), planned by service.fleet
 
     @property
     def path(self) -> str:
@@ -188,6 +201,10 @@ class ZenohAdapter:
                     complete=True,
                 ),
                 session.declare_subscriber(self.keys.robot_requests, self._on_request),
+                session.declare_queryable(
+                    self.keys.fleet_plan, self._on_query(self.keys.fleet_plan, is_fleet=True), complete=True
+                ),
+                session.declare_subscriber(self.keys.fleet_requests, self._on_fleet_request),
             ]
             self._token = session.liveliness().declare_token(self.keys.replica(self._replica_id))
         except BaseException as exc:
@@ -266,16 +283,30 @@ class ZenohAdapter:
 
     # --- on Zenoh's threads: copy, queue, return ------------------------------------------------
 
-    def _on_query(self, reply_key: str) -> Callable[[zenoh.Query], None]:
+    def _on_query(self, reply_key: str, *, is_fleet: bool = False) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload
             size = len(payload) if payload is not None else 0
             if size > self.settings.max_body_bytes:  # refused before it is copied or queued
                 self._send(_Job(b"", query, reply_key), too_large(size, self.settings.max_body_bytes))
                 return
-            self._submit(_Job(payload.to_bytes() if payload is not None else b"", query, reply_key))
+            data = payload.to_bytes() if payload is not None else b""
+            self._submit(_Job(data, query, reply_key, is_fleet=is_fleet))
 
         return on_query
+
+    def _on_fleet_request(self, sample: zenoh.Sample) -> None:
+        if sample.kind != zenoh.SampleKind.PUT:
+            return
+        fleet_id = self.keys.fleet_of(str(sample.key_expr))
+        if fleet_id is not None and self.owns(fleet_id):
+            size = len(sample.payload)
+            job = _Job(b"", fleet=fleet_id, is_fleet=True)
+            if size > self.settings.max_body_bytes:
+                self._send(job, too_large(size, self.settings.max_body_bytes))
+                return
+            job.payload = sample.payload.to_bytes()
+            self._submit(job)
 
     def _on_request(self, sample: zenoh.Sample) -> None:
         if sample.kind != zenoh.SampleKind.PUT:  # a delete on a request key asks nothing
@@ -318,6 +349,8 @@ class ZenohAdapter:
         try:
             if self._stopping.is_set():
                 result = refusal(job.payload, STOPPING_MESSAGE)
+            elif job.is_fleet:
+                result = fleet_answer(job.payload, settings=self.settings, metrics=self.metrics)
             else:
                 result = answer(job.payload, settings=self.settings, metrics=self.metrics)
         except Exception as exc:  # a bug: logged by error_outcome, answered, and the thread goes on
@@ -352,6 +385,17 @@ class ZenohAdapter:
             if job is not None:
                 self._send(job, refusal(job.payload, STOPPING_MESSAGE))
 
+    def _publish_fleet(self, fleet_id: str, result: Answer) -> None:
+        """The fleet's document on its answer key and, for a plan, each robot's plan document on
+        the robot's own key (what a robot asking alone would have received)."""
+        assert self._session is not None
+        attachment = self._replica_id
+        self._session.put(self.keys.fleet_answer(fleet_id), result.body, encoding=JSON, attachment=attachment)
+        if result.ok:
+            for robot, document in fleet.robot_plans(pydantic_core.from_json(result.body)):
+                body = core.dump_document(document)
+                self._session.put(self.keys.robot_plan(robot), body, encoding=JSON, attachment=attachment)
+
     def _send(self, job: _Job, result: Answer) -> None:
         """Reply to the query or publish to the robot; a failure to send is logged, never raised."""
         try:
@@ -365,6 +409,8 @@ class ZenohAdapter:
                 self._session.put(
                     self.keys.robot_plan(job.robot), result.body, encoding=JSON, attachment=self._replica_id
                 )
+            elif job.fleet is not None and self._session is not None:
+                self._publish_fleet(job.fleet, result)
         except Exception:  # e.g. the session closed under us; the requester will retry elsewhere
             logger.warning("could not send a Zenoh answer", exc_info=True)
         if self.metrics is not None:

@@ -9,6 +9,10 @@ With the default prefix ``detour``:
 ``detour/replicas/<id>``            liveliness token of a live replica
 ``detour/robots/<robot>/request``   a robot publishes a request (the ``POST /v1/plan`` body)
 ``detour/robots/<robot>/plan``      the owning replica publishes the answer document
+``detour/fleet/plan``               queryable on every replica (``complete``): a fleet request
+``detour/fleets/<fleet>/request``   a fleet manager publishes a fleet request
+``detour/fleets/<fleet>/plan``      the owning replica publishes the fleet's answer document, and
+                                    each robot's plan also on ``detour/robots/<robot>/plan``
 ==================================  ==========================================================
 """
 
@@ -58,6 +62,26 @@ class Keys:
     def robot_of(self, request_key: str) -> str | None:
         """The robot id of a request key, or ``None`` for any other key."""
         return _chunk_after(f"{self.prefix}/robots/", request_key, "/request")
+
+    @property
+    def fleet_plan(self) -> str:
+        """The fleet queryable (every replica)."""
+        return f"{self.prefix}/fleet/plan"
+
+    @property
+    def fleet_requests(self) -> str:
+        """Every fleet's request key (a wildcard key for subscribing)."""
+        return f"{self.prefix}/fleets/*/request"
+
+    def fleet_request(self, fleet_id: str) -> str:
+        return f"{self.prefix}/fleets/{fleet_id}/request"
+
+    def fleet_answer(self, fleet_id: str) -> str:
+        return f"{self.prefix}/fleets/{fleet_id}/plan"
+
+    def fleet_of(self, request_key: str) -> str | None:
+        """The fleet id of a fleet request key, or ``None`` for any other key."""
+        return _chunk_after(f"{self.prefix}/fleets/", request_key, "/request")
 
 
 def _chunk_after(head: str, key: str, tail: str) -> str | None:
