@@ -6,12 +6,18 @@
 // format (examples/FORMAT.md): an obstacle's reference point (its shape's area centroid) moves in
 // straight lines at constant speed, so positions at any time are exact linear interpolations, as in
 // the planner and in the server's SVG pictures (service/render.py).
+//
+// A fleet document (`robots` instead of `robot`, FORMAT.md "Fleets") plans through POST
+// /v1/fleet/plan and draws every robot in its own colour (PALETTE, as service/render_fleet.py);
+// the time slider then moves all of them.
 "use strict";
 (() => {
   const SVG = "http://www.w3.org/2000/svg";
   const $ = (id) => document.getElementById(id);
   const DEFAULT_ENVELOPE = { visibility: "exact", direction: "box" };
   const HOLD = 0.1; // as render.py: the loop shows arrival plus a tenth (at least 1 s)
+  const PALETTE = ["#1f6fd1", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b",
+    "#e377c2", "#7f7f7f", "#bcbd22", "#393b79", "#637939"]; // as render_fleet.py, robot i: PALETTE[i % 12]
 
   const state = {
     scenario: null, // the scenario document as loaded (and edited)
@@ -28,8 +34,13 @@
     moving: [], // [{traj, element}]
     waits: [], // [{t0, t1, element, item}]
     robot: null,
+    fleetRobots: [], // [{id, plan, start, element}] of a fleet, in the document's order
     world: null,
   };
+
+  // A fleet document: robots[] instead of robot, start and goal.
+  const isFleet = (doc) => !!doc && Array.isArray(doc.robots) && doc.robot === undefined;
+  const fleetRobots = (sc) => sc.robots.filter((r) => r && isPt(r.start) && isPt(r.goal));
 
   // ---------------------------------------------------------------- API
   function headers(json) {
@@ -136,11 +147,11 @@
     }
     $("error-code").textContent = error.code || "error";
     $("error-message").textContent = error.message || "";
-    for (const [id, value] of [["error-field", error.field], ["error-obstacle", error.obstacle]]) {
+    for (const [id, value] of [["error-field", error.field], ["error-obstacle", error.obstacle], ["error-robot", error.robot]]) {
       $(id).hidden = !value;
       $(id).querySelector("code").textContent = value || "";
     }
-    state.culprit = error.obstacle || null;
+    state.culprit = error.robot || error.obstacle || null;
     box.hidden = false;
   }
 
@@ -246,6 +257,7 @@
 
   function sceneEnd(obstacles) {
     if (state.plan && state.plan.duration > 0) return state.plan.duration;
+    if (state.plan && state.plan.makespan > 0) return state.plan.makespan;
     let end = 0, forever = false;
     for (const o of obstacles) {
       const traj = trajectory(o);
@@ -313,8 +325,9 @@
   }
 
   function sceneBounds(sc, obstacles, s) {
-    const xs = [sc.start[0] - s, sc.start[0] + s, sc.goal[0] - s, sc.goal[0] + s];
-    const ys = [sc.start[1] - s, sc.start[1] + s, sc.goal[1] - s, sc.goal[1] + s];
+    const ends = isFleet(sc) ? fleetRobots(sc).flatMap((r) => [r.start, r.goal]) : [sc.start, sc.goal];
+    const xs = ends.flatMap((p) => [p[0] - s, p[0] + s]);
+    const ys = ends.flatMap((p) => [p[1] - s, p[1] + s]);
     const ws = sc.workspace;
     if (ws && isPt(ws.min) && isPt(ws.max)) { xs.push(ws.min[0], ws.max[0]); ys.push(ws.min[1], ws.max[1]); }
     const end = sceneEnd(obstacles) * (1 + HOLD) + 1;
@@ -328,7 +341,8 @@
         }
       }
     }
-    if (state.plan) for (const w of state.plan.waypoints) { xs.push(w.x); ys.push(w.y); }
+    const plans = state.plan ? (state.plan.robots || [state.plan]) : [];
+    for (const p of plans) for (const w of p.waypoints) { xs.push(w.x); ys.push(w.y); }
     let [x0, y0, x1, y1] = [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
     const m = 0.03 * Math.max(x1 - x0, y1 - y0);
     return [x0 - m, y0 - m, x1 + m, y1 + m];
@@ -337,10 +351,13 @@
   function draw() {
     const svg = $("map");
     svg.replaceChildren();
-    state.moving = []; state.waits = []; state.robot = null; state.world = null;
+    state.moving = []; state.waits = []; state.robot = null; state.world = null; state.fleetRobots = [];
     const sc = state.scenario;
-    if (!sc || !isPt(sc.start) || !isPt(sc.goal)) return;
-    const robot = sc.robot || {};
+    const fleet = isFleet(sc);
+    if (!sc || (fleet ? !fleetRobots(sc).length : !isPt(sc.start) || !isPt(sc.goal))) return;
+    // A fleet's envelopes are drawn for its smallest robot (each keeps its own radius + clearance).
+    const size = (r) => (isNum(r.radius) ? r.radius : 0) + (isNum(r.clearance) ? r.clearance : 0);
+    const robot = fleet ? fleetRobots(sc).map((r) => r.robot || {}).reduce((a, b) => (size(b) < size(a) ? b : a)) : sc.robot || {};
     const radius = isNum(robot.radius) && robot.radius > 0 ? robot.radius : 0.1;
     const s = radius + (isNum(robot.clearance) && robot.clearance > 0 ? robot.clearance : 0);
     const obstacles = (Array.isArray(sc.obstacles) ? sc.obstacles : []).filter((o) => o && validShape(o.shape));
@@ -359,7 +376,7 @@
     if (ws && isPt(ws.min) && isPt(ws.max)) {
       el("rect", { class: "ws", x: ws.min[0], y: ws.min[1], width: ws.max[0] - ws.min[0], height: ws.max[1] - ws.min[1], "stroke-width": px }, world);
     }
-    const kind = state.plan ? state.plan.envelope : $("envelope").value;
+    const kind = state.plan && state.plan.envelope ? state.plan.envelope : $("envelope").value;
     const halos = el("g", { class: "halos" }, world);
     const envelopes = el("g", { class: "envelopes" }, world);
     const motions = el("g", { class: "motions" }, world);
@@ -401,6 +418,12 @@
       el("title", {}, group, id);
       state.moving.push({ traj, elements: [group, haloGroup] });
     }
+    if (fleet) {
+      drawFleet(sc, planLayer, waitLayer, world);
+      scaleBar(x0, y0, x1, world);
+      finishDraw();
+      return;
+    }
     if (state.plan) drawPlan(state.plan, alternatives, planLayer, waitLayer);
     for (const [name, p] of [["start", sc.start], ["goal", sc.goal]]) {
       const g = el("g", { id: name }, world);
@@ -413,11 +436,57 @@
     if (radius / px < 4) el("circle", { class: "pin", r: 4 * px, "stroke-width": px }, r);
     state.robot = r;
     scaleBar(x0, y0, x1, world);
+    finishDraw();
+  }
+
+  function finishDraw() {
     const slider = $("time");
     slider.max = String(state.loop);
     slider.disabled = state.loop <= 0;
     $("play").disabled = state.loop <= 0;
     setTime(Math.min(state.t, state.loop));
+  }
+
+  // Every robot of a fleet: its path, start and goal, waits and disc, in its own colour.
+  function drawFleet(sc, layer, waitLayer, world) {
+    const px = state.px;
+    const plans = new Map(((state.plan && state.plan.robots) || []).map((p) => [p.id, p]));
+    const list = $("waits");
+    sc.robots.forEach((r, i) => {
+      if (!r || !isPt(r.start) || !isPt(r.goal)) return;
+      const id = String(r.id);
+      const colour = PALETTE[i % PALETTE.length];
+      const plan = plans.get(id) || null;
+      if (plan) {
+        el("polyline", { class: "fleet-path", "data-path-of": id, stroke: colour, points: pts(plan.waypoints.map((w) => [w.x, w.y])), "stroke-width": 2 * px }, layer);
+        for (const w of plan.waits) {
+          const g = el("g", { class: "wait", "data-wait-of": id }, waitLayer);
+          el("circle", { cx: w.position[0], cy: w.position[1], r: 6 * px, stroke: colour, "stroke-width": 1.5 * px }, g);
+          state.waits.push({ t0: w.t_start, t1: w.t_start + w.duration, element: g, item: null });
+        }
+      }
+      const g = el("g", { class: "fleet-ends", "data-robot-id": id }, world);
+      el("circle", { class: "start", cx: r.start[0], cy: r.start[1], r: 4 * px, fill: colour, "stroke-width": px }, g);
+      el("circle", { class: "goal fleet-goal", cx: r.goal[0], cy: r.goal[1], r: 4 * px, fill: colour, "stroke-width": px }, g);
+      label(r.goal[0] + 6 * px, r.goal[1] + 6 * px, id, g);
+      const rr = r.robot || {};
+      const radius = isNum(rr.radius) && rr.radius > 0 ? rr.radius : 2 * px;
+      const safety = radius + (isNum(rr.clearance) && rr.clearance > 0 ? rr.clearance : 0);
+      const cls = id === state.culprit ? "fleet-disc culprit" : "fleet-disc";
+      const disc = el("g", { class: cls, "data-disc-of": id }, world);
+      el("circle", { class: "safe", r: safety, stroke: colour, "stroke-width": px, "stroke-dasharray": `${3 * px} ${2 * px}` }, disc);
+      el("circle", { class: "body", r: radius, fill: colour }, disc);
+      el("title", {}, disc, id);
+      state.fleetRobots.push({ id, plan, start: r.start, element: disc });
+      if (plan && list) {
+        const li = document.createElement("li");
+        const waited = plan.waits.reduce((sum, w) => sum + w.duration, 0);
+        li.textContent = `${id}: arrival ${plan.duration.toFixed(1)} s, ${plan.waits.length} waits (${waited.toFixed(1)} s)`;
+        li.style.borderLeftColor = colour; // CSSOM, which the page's CSP allows
+        li.classList.add("fleet-item");
+        list.appendChild(li);
+      }
+    });
   }
 
   function drawPlan(plan, alternatives, layer, waitLayer) {
@@ -440,7 +509,8 @@
     state.t = Math.max(0, Math.min(t, state.loop));
     const slider = $("time");
     if (Number(slider.value) !== state.t) slider.value = String(state.t);
-    const arrival = state.plan ? ` / arrival ${state.plan.duration.toFixed(1)} s` : "";
+    const end = state.plan ? (state.plan.robots ? state.plan.makespan : state.plan.duration) : null;
+    const arrival = end === null ? "" : state.plan.robots ? ` / makespan ${end.toFixed(1)} s` : ` / arrival ${end.toFixed(1)} s`;
     $("clock").textContent = `t = ${state.t.toFixed(1)} s${arrival}`;
     for (const m of state.moving) {
       const [dx, dy] = offsetAt(m.traj, state.t);
@@ -450,6 +520,10 @@
       const sc = state.scenario;
       const [x, y] = state.plan ? robotAt(state.plan, state.t) : sc.start;
       state.robot.setAttribute("transform", `translate(${x} ${y})`);
+    }
+    for (const r of state.fleetRobots) {
+      const [x, y] = r.plan ? robotAt(r.plan, state.t) : r.start;
+      r.element.setAttribute("transform", `translate(${x} ${y})`);
     }
     for (const w of state.waits) {
       const active = state.t >= w.t0 && state.t < w.t1;
@@ -465,6 +539,17 @@
     const list = $("waits");
     list.replaceChildren();
     if (!plan) return;
+    if (plan.robots) {
+      const first = plan.robots[0] || {};
+      const waits = plan.robots.flatMap((r) => r.waits);
+      $("fig-planner").textContent = `fleet of ${plan.robots.length}: ${first.algorithm}, ${first.envelope} envelope; order ${plan.order.join(", ")}`;
+      $("fig-length").textContent = `${plan.robots.reduce((sum, r) => sum + r.length, 0).toFixed(3)} m in all`;
+      $("fig-arrival").textContent = `makespan ${plan.makespan.toFixed(3)} s, sum ${plan.sum_of_arrivals.toFixed(3)} s`;
+      $("fig-bound").textContent = `${plan.lower_bounds.makespan.toFixed(3)} s, sum ${plan.lower_bounds.sum_of_arrivals.toFixed(3)} s`;
+      $("fig-compute").textContent = `${plan.compute_ms.toFixed(1)} ms`;
+      $("fig-waits").textContent = `${waits.length} (${waits.reduce((sum, w) => sum + w.duration, 0).toFixed(1)} s)`;
+      return; // the robots' list is filled by drawFleet, in their colours
+    }
     $("fig-planner").textContent = `${plan.algorithm}, ${plan.envelope} envelope`;
     $("fig-length").textContent = `${plan.length.toFixed(3)} m`;
     $("fig-arrival").textContent = `${plan.duration.toFixed(3)} s`;
@@ -490,7 +575,8 @@
     showError(null);
     showFigures(null);
     const n = Array.isArray(doc.obstacles) ? doc.obstacles.length : 0;
-    $("scenario-name").textContent = `${name}: ${n} obstacles`;
+    const robots = isFleet(doc) ? `, a fleet of ${doc.robots.length} robots` : "";
+    $("scenario-name").textContent = `${name}: ${n} obstacles${robots}`;
     $("plan").disabled = false;
     $("download").disabled = false;
     draw();
@@ -530,7 +616,8 @@
     select.replaceChildren(new Option("(choose)", ""));
     for (const e of result.document.examples) {
       const moving = e.moving ? `, ${e.moving} moving` : "";
-      select.appendChild(new Option(`${e.name} (${e.obstacles} obstacles${moving})`, e.name));
+      const robots = e.robots ? `, ${e.robots} robots` : "";
+      select.appendChild(new Option(`${e.name} (${e.obstacles} obstacles${moving}${robots})`, e.name));
     }
     showError(null);
     status(result.document.examples.length ? "Pick an example or load a file." : "No bundled examples; load a file.");
@@ -554,7 +641,8 @@
     if (!state.scenario) return;
     $("plan").disabled = true;
     status(`Planning ${state.name}…`);
-    const result = await call("v1/plan", { method: "POST", body: requestBody() });
+    const fleet = isFleet(state.scenario);
+    const result = await call(fleet ? "v1/fleet/plan" : "v1/plan", { method: "POST", body: requestBody() });
     $("plan").disabled = false;
     if (result.ok && result.document.status === "ok") {
       state.plan = result.document;
@@ -562,6 +650,11 @@
       showFigures(state.plan);
       state.t = 0;
       draw();
+      if (fleet) {
+        const p = state.plan;
+        status(`Planned ${state.name}: ${p.robots.length} robots, makespan ${p.makespan.toFixed(2)} s, sum of arrivals ${p.sum_of_arrivals.toFixed(2)} s.`);
+        return;
+      }
       status(`Planned ${state.name}: ${state.plan.length.toFixed(2)} m, arrival ${state.plan.duration.toFixed(2)} s.`);
       return;
     }
@@ -574,7 +667,8 @@
 
   async function downloadSvg() {
     if (!state.scenario) return;
-    const result = await call("v1/plan.svg", { method: "POST", body: requestBody() });
+    const path = isFleet(state.scenario) ? "v1/fleet/plan.svg" : "v1/plan.svg";
+    const result = await call(path, { method: "POST", body: requestBody() });
     if (!result.ok) {
       showError(result.document.error);
       return;
@@ -599,7 +693,7 @@
 
   function onMapClick(event) {
     const which = mode();
-    if (which === "none" || !state.world || !state.scenario) return;
+    if (which === "none" || !state.world || !state.scenario || isFleet(state.scenario)) return; // a fleet's ends are edited in its file
     const p = worldPoint(event);
     if (!p) return;
     const round = (v) => Math.round(v * 1000) / 1000;
