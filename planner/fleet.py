@@ -17,7 +17,10 @@ no plan keeps clear — it plans through them, and the robot standing there must
 its own plan, made later against this one, either does or fails. When the single-robot planner
 finds no plan because it cannot stand aside (it bends only at obstacle corners), the robot is
 routed through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot
-passes, where it waits until the way is free.
+passes, where it waits until the way is free. And since the single-robot planner does not judge
+what happens after arrival while a fleet does (a parked robot still occupies its goal), a robot
+whose goal an earlier robot passes after it would arrive is made to arrive later: it waits at its
+start or at a refuge first (:meth:`_Planner.via_refuge`).
 
 All robots of one size share one prepared static map (:func:`planner.prepare`); the moving discs are
 per query. When a robot finds no plan under an order, the order is repaired: that robot moves to the
@@ -480,7 +483,7 @@ class _Planner:
                 attempts.through = bool(standing) and k == len(tries) - 1
                 break
         if got is None and before:
-            got = self._via_refuge(r, before, base, left, attempts, not_before=-math.inf)
+            got = self.via_refuge(r, before, base, left, attempts, not_before=-math.inf)
         if got is None:
             return None
         # The single-robot planner does not judge what happens after arrival; a fleet does: a
@@ -492,7 +495,7 @@ class _Planner:
         if got.duration >= park:
             return got
         attempts.late = True
-        return self._via_refuge(r, before, base, left, attempts, not_before=park)
+        return self.via_refuge(r, before, base, left, attempts, not_before=park)
 
     def _try(self, r: FleetRobot, env: Environment, left: int, attempts: _Attempts) -> Plan | None:
         try:
@@ -505,7 +508,7 @@ class _Planner:
                 raise
         return None
 
-    def _via_refuge(
+    def via_refuge(
         self,
         r: FleetRobot,
         before: Sequence[tuple[FleetRobot, Plan]],
