@@ -131,8 +131,9 @@ class FleetPlan:
     """A plan per robot (``plans``, in the fleet's order of robots) and the priority ``order`` that
     produced them.
 
-    ``stats``: ``orders`` tried, robots routed through a ``refuges``, robots that planned
-    ``through_starts`` of robots not yet planned, and per-robot planner calls (``plans``).
+    ``stats``: ``orders`` tried, robots routed through ``refuges``, robots that planned
+    ``through_starts`` of robots not yet planned, robots made to ``arrive_later`` (an earlier robot
+    passed their goal after they would have arrived), and single-robot planner calls (``plans``).
     """
 
     plans: Mapping[str, Plan]
@@ -659,13 +660,13 @@ def plan_fleet(
             raise _tag(exc, j, r) from None
     order = _initial_order(fleet)
     tried: set[tuple[int, ...]] = set()
-    stats = {"orders": 0, "refuges": 0, "through_starts": 0}
+    stats = {"orders": 0, "refuges": 0, "through_starts": 0, "arrive_later": 0}
     while True:
         tried.add(order)
         stats["orders"] += 1
         done: list[tuple[FleetRobot, Plan]] = []
         failed: tuple[int, _Attempts] | None = None
-        refuges = through = 0
+        refuges = through = later = 0
         for k, i in enumerate(order):
             r = robots[i]
             attempts = _Attempts()
@@ -679,8 +680,9 @@ def plan_fleet(
             done.append((r, got))
             refuges += attempts.refuge
             through += attempts.through
+            later += attempts.late
         if failed is None:
-            stats["refuges"], stats["through_starts"] = refuges, through
+            stats["refuges"], stats["through_starts"], stats["arrive_later"] = refuges, through, later
             stats["plans"] = planner_.calls
             plans = {r.id: p for r, p in done}
             return FleetPlan(

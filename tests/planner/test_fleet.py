@@ -106,6 +106,10 @@ def test_a_robot_blocked_under_the_given_order_is_moved_earlier() -> None:
     result = planner.plan_fleet(fleet, time_budget=30.0)
     assert result.order == ("far", "near") and result.stats["orders"] == 2
     assert_valid_fleet_plan(fleet, result)
+    # near would be parked at x = 4 before far passes there: it waits at its start instead.
+    assert result.stats["arrive_later"] == 1
+    far_passes = np.interp(4.0, result.plans["far"].waypoints[:, 0], result.plans["far"].waypoints[:, 2])
+    assert result.plans["near"].duration >= far_passes
 
 
 def test_with_one_order_only_the_blocked_robot_is_named_and_no_path_says_why() -> None:
