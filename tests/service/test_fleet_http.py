@@ -14,6 +14,8 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 from planner import FleetMember
 from schemas.fleet import FleetErrorDocument, FleetPlanDocument, FleetRequest
@@ -192,3 +194,51 @@ def test_detour_plan_of_a_bad_fleet_exits_2_naming_the_robot(
     assert code == 2
     assert_fleet_error(document, "start_blocked", field="robots[1].start", robot="west", obstacle="east")
     assert "(robot 'west')" in err and "(obstacle 'east')" in err
+
+
+@st.composite
+def fleet_bodies(draw: st.DrawFn) -> dict[str, Any]:
+    """Small random fleet requests in a 10 m square: a few boxes, one to three robots anywhere
+    (overlapping, inside boxes, now and then outside the workspace: whatever comes)."""
+    coord = st.floats(0.0, 10.0) | st.floats(-1.0, 11.0)
+    boxes = []
+    for i in range(draw(st.integers(0, 3))):
+        x, y = draw(st.floats(1.0, 8.0)), draw(st.floats(1.0, 8.0))
+        w, h = draw(st.floats(0.3, 2.0)), draw(st.floats(0.3, 2.0))
+        boxes.append({"id": f"b{i}", "shape": {"type": "rectangle", "min": [x, y], "max": [x + w, y + h]}})
+    robots = []
+    for i in range(draw(st.integers(1, 3))):
+        robot = {"radius": draw(st.floats(0.0, 0.4)), "clearance": draw(st.floats(0.0, 0.2)), "speed": 1.0}
+        robots.append(
+            {
+                "id": f"r{i}",
+                "robot": robot,
+                "start": [draw(coord), draw(coord)],
+                "goal": [draw(coord), draw(coord)],
+            }
+        )
+    return {
+        "workspace": {"min": [0, 0], "max": [10, 10]},
+        "obstacles": boxes,
+        "robots": robots,
+        "planner": {"time_budget_ms": 1000},
+    }
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(fleet_bodies())
+def test_random_fleets_get_a_valid_plan_or_a_clear_error_never_a_500(body: dict[str, Any]) -> None:
+    status, payload = handle_fleet_bytes(json.dumps(body).encode())
+    document = json.loads(payload)
+    assert status in (200, 422, 503), document
+    event(document["status"] if document["status"] == "ok" else document["error"]["code"])
+    if document["status"] == "ok":
+        assert_valid_fleet_document(body, document)
+        return
+    FleetErrorDocument.model_validate(document)
+    error = document["error"]
+    assert error["code"] in ("invalid", "start_blocked", "goal_blocked", "no_path", "timeout")
+    if error["code"] != "invalid":
+        assert error.get("robot") in {r["id"] for r in body["robots"]}
+    else:
+        assert error["field"] and error["field"].startswith("robots[")

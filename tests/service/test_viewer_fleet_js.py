@@ -20,6 +20,8 @@ from fastapi.testclient import TestClient
 
 from tests.scenarios import load_document
 
+from .test_fleet_http import assert_valid_fleet_document
+
 ROOT = Path(__file__).resolve().parents[2]
 NODE = shutil.which("node")
 
@@ -30,6 +32,7 @@ def test_the_viewer_plans_a_fleet_and_moves_every_robot(client: TestClient, tmp_
     body = {**scenario, "planner": {"algorithm": "visibility", "envelope": "exact"}}
     plan = client.post("/v1/fleet/plan", json=body).json()
     assert plan["status"] == "ok"
+    assert_valid_fleet_document(body, plan)
     answers = {
         "__example": "fleet-swap",
         "v1/examples": client.get("/v1/examples").json(),
