@@ -6,7 +6,6 @@ Every fleet plan produced here goes through :func:`planner.verify_fleet` (``test
 from __future__ import annotations
 
 import dataclasses
-import os
 
 import numpy as np
 import pytest
@@ -21,33 +20,11 @@ from tests.scenarios import FLEET_NAMES, load_document, load_fleet
 
 R = Robot(radius=0.3, clearance=0.1, speed=1.0)
 
-FULL_FLEETS = os.environ.get("DETOUR_FULL_FLEETS") == "1"
-PREFIX = {"fleet-paper-10": 5, "fleet-scale-100-25": 10}
-"""Robots planned of the two large scenarios in the default run (the first, in the file's order).
-
-Each robot's plan among tens of moving discs takes up to seconds while the timing layer is Python,
-so the whole of ``fleet-paper-10`` takes about half a minute and ``fleet-scale-100-25`` about three
-on this machine: beyond the suite's budget. ``DETOUR_FULL_FLEETS=1`` plans them whole, unbudgeted
-(marked slow); once the timing layer is compiled they belong in the default run."""
-
-
-def _fleet_cases() -> list[object]:
-    cases: list[object] = []
-    for name in FLEET_NAMES:
-        cases.append(pytest.param(name, PREFIX.get(name), id=name))
-        if name in PREFIX:
-            skip = pytest.mark.skipif(not FULL_FLEETS, reason="whole large fleet: DETOUR_FULL_FLEETS=1")
-            cases.append(pytest.param(name, None, id=f"{name}-whole", marks=[pytest.mark.slow, skip]))
-    return cases
-
-
-@pytest.mark.parametrize(("name", "robots"), _fleet_cases())
-def test_every_fleet_scenario_plans_and_verifies(name: str, robots: int | None) -> None:
+@pytest.mark.parametrize("name", FLEET_NAMES)
+def test_every_fleet_scenario_plans_and_verifies(name: str) -> None:
     fleet = load_fleet(name)
     assert load_document(name)["expect"]["reachable"]
-    if robots is not None:
-        fleet = dataclasses.replace(fleet, robots=fleet.robots[:robots])
-    result = planner.plan_fleet(fleet, time_budget=None if robots is None and name in PREFIX else 30.0)
+    result = planner.plan_fleet(fleet, time_budget=30.0)
     assert_valid_fleet_plan(fleet, result)
     assert result.stats["orders"] >= 1
     if name == "fleet-cross":  # each goal is another robot's start: that one left in time
@@ -133,9 +110,9 @@ def test_a_robot_without_a_plan_even_alone_is_no_path_naming_it() -> None:
 
 
 def test_a_budget_that_runs_out_is_a_timeout_naming_the_robot_not_no_path() -> None:
-    fleet = load_fleet("fleet-cross")
+    fleet = load_fleet("fleet-scale-100-25")
     with pytest.raises(planner.BudgetExceeded) as err:
-        planner.plan_fleet(fleet, time_budget=0.05)
+        planner.plan_fleet(fleet, time_budget=1e-6)  # not even the static map can be prepared
     assert not isinstance(err.value, planner.NoPath)
     assert err.value.robot_id in {r.id for r in fleet.robots}
 

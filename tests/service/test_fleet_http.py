@@ -116,11 +116,13 @@ def test_bad_fleets_are_422_naming_the_field_and_the_robot(
 
 
 def test_a_fleet_budget_that_runs_out_is_503_timeout_naming_the_robot(client: TestClient) -> None:
-    body = {**load_document("fleet-cross"), "planner": {"time_budget_ms": 1}}
+    body = {**load_document("fleet-scale-100-25"), "planner": {"time_budget_ms": 1}}
     response = client.post("/v1/fleet/plan", json=body)
     assert response.status_code == 503
     document = response.json()
-    assert document["error"]["code"] == "timeout" and document["error"]["robot"] in {"n", "s", "e", "w"}
+    assert document["error"]["code"] == "timeout" and document["error"]["robot"] in {
+        r["id"] for r in body["robots"]
+    }
 
 
 def test_a_robot_walled_in_is_no_path_naming_it(client: TestClient) -> None:
