@@ -160,8 +160,11 @@ def prepare(
     algorithm: str = "visibility",
     envelope: str | None = None,
     time_budget: float | None = None,
+    check: bool = True,
 ) -> Prepared:
     """Prepare ``env``'s static obstacles for many queries (see :class:`Prepared`).
+
+    ``check=False``: the caller vouches that ``env`` passes the checks (as for :func:`plan`).
 
     Raises
     ------
@@ -171,7 +174,8 @@ def prepare(
         Preparing took longer than ``time_budget`` seconds.
     """
     algorithm, envelope = _names(algorithm, envelope)
-    check_environment(env)
+    if check:
+        check_environment(env)
     origin = frame_origin(env)
     env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
@@ -197,6 +201,7 @@ def plan(
     envelope: str | None = None,
     time_budget: float | None = 1.0,
     prepared: Prepared | None = None,
+    check: bool = True,
 ) -> Plan:
     """Plan a collision-free, timed path from ``env.start`` to ``env.goal``.
 
@@ -215,6 +220,11 @@ def plan(
     prepared:
         :func:`prepare` of an environment with the same static part, algorithm and envelope; the
         caller vouches that the static part is the same.
+    check:
+        ``False``: the caller vouches that ``env`` passes :func:`planner.checks.check_environment`
+        (its topology, start and goal), which is then not repeated. :func:`plan_fleet` checks a
+        fleet once and plans each robot many times among discs it builds itself; the check of a
+        large map costs more than a plan.
 
     Returns
     -------
@@ -233,7 +243,8 @@ def plan(
         raise ValueError(
             f"prepared for {prepared.algorithm}/{prepared.envelope}, asked for {algorithm}/{envelope}"
         )
-    check_environment(env)
+    if check:
+        check_environment(env)
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
     # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.

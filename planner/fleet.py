@@ -202,9 +202,12 @@ def check_fleet(fleet: Fleet) -> None:
                 obstacle_id=r.id,
             )
         seen[r.id] = j
+    # The obstacles' own rules once, with the first robot; each robot's start, goal and workspace
+    # against the obstacles that can be near them (the check of a large map costs more than a plan).
+    boxes = np.array([o.shape.bounds for o in fleet.obstacles], dtype=np.float64).reshape(-1, 4)
     for j, r in enumerate(robots):
         try:
-            check_environment(fleet.environment(r))
+            check_environment(fleet.environment(r) if j == 0 else _near_ends(fleet, r, boxes))
         except PlannerError as exc:
             raise _tag(exc, j, r) from None
     for end, error in (("start", StartBlocked), ("goal", GoalBlocked)):
@@ -224,6 +227,20 @@ def check_fleet(fleet: Fleet) -> None:
                     point=getattr(b, end),
                     field=f"robots[{j}].{end}",
                 )
+
+
+def _near_ends(fleet: Fleet, r: FleetRobot, boxes: Array) -> Environment:
+    """``r`` among the obstacles whose bounding box (at time 0; ``boxes`` ``(n, 4)``) comes within
+    its ``radius + clearance`` (and a margin) of its start or goal: the only ones that can block
+    them."""
+    reach = r.robot.safety + 2.0 * TOUCH_TOL
+    near = np.zeros(len(boxes), dtype=bool)
+    for x, y in (r.start, r.goal):
+        dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 2]), 0.0)
+        dy = np.maximum(np.maximum(boxes[:, 1] - y, y - boxes[:, 3]), 0.0)
+        near |= np.hypot(dx, dy) <= reach
+    obstacles = tuple(fleet.obstacles[i] for i in np.flatnonzero(near))
+    return Environment(r.robot, r.start, r.goal, obstacles, fleet.workspace)
 
 
 def _initial_order(fleet: Fleet) -> tuple[int, ...]:
@@ -302,6 +319,18 @@ def _disc(other: FleetRobot, rows: Array, viewer: Robot, *, simplify: bool = Tru
     return Obstacle(other.id, disc, Trajectory.from_waypoints(centre, rows))
 
 
+def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list[FleetRobot]:
+    """The robots of ``after`` whose start ``plan``'s path comes closer to than their separation
+    from ``r`` — except those whose start is at ``r``'s goal (they have to leave first)."""
+    way = np.asarray(plan.waypoints, dtype=np.float64)[:, :2]
+    a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
+    starts = np.array([j.start for j in after], dtype=np.float64)
+    need = np.array([separation(j.robot, r.robot) for j in after])
+    d = point_segment_distance(starts[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+    at_goal = np.hypot(*(starts - np.asarray(r.goal, dtype=np.float64)).T) < need + TOUCH_TOL
+    return [j for j, hit in zip(after, (d < need) & ~at_goal, strict=True) if hit]
+
+
 def _standing(other: FleetRobot) -> Array:
     """Rows of a robot that stands at its start for good."""
     return np.array([[other.start[0], other.start[1], 0.0]])
@@ -369,24 +398,31 @@ def last_visit(rows: Array, point: Array, distance: float) -> tuple[float, bool]
     (6.0, False)
     """
     p = np.asarray(point, dtype=np.float64)
-    end = rows[-1]
-    if float(np.hypot(*(end[:2] - p))) < distance:
+    if float(np.hypot(*(rows[-1, :2] - p))) < distance:
         return math.inf, True
+    lo, hi = rows[:, :2].min(axis=0) - distance, rows[:, :2].max(axis=0) + distance
+    if len(rows) < 2 or bool((p < lo).any() or (p > hi).any()):
+        return -math.inf, False
+    a, b = rows[:-1], rows[1:]
+    d, u = a[:, :2] - p, b[:, :2] - a[:, :2]
+    qa = np.einsum("ij,ij->i", u, u)
+    qb = 2.0 * np.einsum("ij,ij->i", d, u)
+    qc = np.einsum("ij,ij->i", d, d) - distance * distance
     last = -math.inf
-    for a, b in zip(rows[:-1], rows[1:], strict=True):
-        d, u = a[:2] - p, b[:2] - a[:2]
-        qa, qb, qc = float(u @ u), 2.0 * float(d @ u), float(d @ d) - distance * distance
-        if qa == 0.0:
-            if qc < 0.0:
-                last = max(last, float(b[2]))
-            continue
-        disc = qb * qb - 4.0 * qa * qc
-        if disc <= 0.0:
-            continue
-        s_hi = (-qb + math.sqrt(disc)) / (2.0 * qa)
-        s_lo = (-qb - math.sqrt(disc)) / (2.0 * qa)
-        if s_hi > 0.0 and s_lo < 1.0:
-            last = max(last, float(a[2] + min(s_hi, 1.0) * (b[2] - a[2])))
+    still = qa == 0.0
+    inside = still & (qc < 0.0)
+    if inside.any():
+        last = float(b[inside, 2].max())
+    disc = qb * qb - 4.0 * qa * qc
+    cut = ~still & (disc > 0.0)
+    if cut.any():
+        root = np.sqrt(disc[cut])
+        s_hi = (-qb[cut] + root) / (2.0 * qa[cut])
+        s_lo = (-qb[cut] - root) / (2.0 * qa[cut])
+        hit = (s_hi > 0.0) & (s_lo < 1.0)
+        if hit.any():
+            t = a[cut, 2] + np.minimum(s_hi, 1.0) * (b[cut, 2] - a[cut, 2])
+            last = max(last, float(t[hit].max()))
     return last, False
 
 
@@ -415,7 +451,8 @@ class _Attempts:
 
 
 class _Planner:
-    """One fleet's planning state: its maps, budget and the robots' solo plans."""
+    """One fleet's planning state: its maps, budget, the robots' solo plans (made when needed) and
+    the discs of the plans made so far."""
 
     def __init__(
         self,
@@ -430,11 +467,17 @@ class _Planner:
         self.maps = maps
         self.algorithm = algorithm
         self.envelope = envelope
-        self.solo: dict[str, Plan] = {}
+        self._solo: dict[str, Plan] = {}
+        self._discs: dict[tuple[int, float], Obstacle] = {}
         self.calls = 0
 
     def plan(self, r: FleetRobot, env: Environment, robots_left: int) -> Plan:
-        """One single-robot plan within this robot's share of what is left of the budget."""
+        """One single-robot plan within this robot's share of what is left of the budget.
+
+        ``env`` is the robot's checked environment (:func:`check_fleet`) with discs this module
+        built, or with a refuge for an end (free by construction): the planner does not check it
+        again.
+        """
         from . import plan
 
         left = self.budget.remaining()
@@ -448,7 +491,25 @@ class _Planner:
             envelope=self.envelope,
             time_budget=share,
             prepared=self.maps[(r.robot.radius, r.robot.clearance)],
+            check=False,
         )
+
+    def solo(self, r: FleetRobot) -> Plan:
+        """``r``'s plan alone among the obstacles (its shortest path, for refuges and the lower
+        bound; and the proof, where it fails, that no order can help)."""
+        got = self._solo.get(r.id)
+        if got is None:
+            got = self._solo[r.id] = self.plan(r, self.fleet.environment(r), 1)
+        return got
+
+    def disc(self, h: FleetRobot, plan: Plan, viewer: Robot) -> Obstacle:
+        """Robot ``h`` following ``plan`` as ``viewer`` must avoid it (made once per plan and
+        clearance: every later robot of a size sees the same disc)."""
+        key = (id(plan), viewer.clearance)
+        got = self._discs.get(key)
+        if got is None:
+            got = self._discs[key] = _disc(h, _rows(plan), viewer)
+        return got
 
     def plan_robot(
         self,
@@ -458,37 +519,31 @@ class _Planner:
         attempts: _Attempts,
     ) -> Plan | None:
         """``r``'s plan among the robots planned ``before`` it and those still standing ``after``;
-        ``None`` (with ``attempts`` saying why) when every attempt failed."""
+        ``None`` (with ``attempts`` saying why) when every attempt failed.
+
+        First among the earlier robots alone; if that plan comes within the separation of a later
+        robot's start (other than one at ``r``'s goal, which must leave first), again with those
+        standing there, and the first plan only where that fails (they must then leave in time).
+        """
         fleet = self.fleet
-        discs = tuple(_disc(h, _rows(p), r.robot) for h, p in before)
-        base = fleet.obstacles + discs
-        solo = self.solo[r.id]
-        way = np.asarray(solo.waypoints, dtype=np.float64)[:, :2]
-        goal = np.asarray(r.goal, dtype=np.float64)
-        standing = []
-        for j in after:
-            need = separation(j.robot, r.robot)
-            s = np.asarray(j.start, dtype=np.float64)
-            if float(np.hypot(*(s - goal))) < need + TOUCH_TOL:
-                continue  # r ends where j starts: j has to leave first
-            a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
-            if float(point_segment_distance(s[None, :], a, b).min()) < 2.0 * need:
-                standing.append(_disc(j, _standing(j), r.robot))
+        base = fleet.obstacles + tuple(self.disc(h, p, r.robot) for h, p in before)
+        env = dataclasses.replace(fleet.environment(r), obstacles=base)
         left = 1 + len(after)
-        tries: list[tuple[Obstacle, ...]] = [base + tuple(standing)] if standing else []
-        tries.append(base)
-        got = None
-        for k, obstacles in enumerate(tries):
-            got = self._try(r, dataclasses.replace(fleet.environment(r), obstacles=obstacles), left, attempts)
-            if got is not None:
-                attempts.through = bool(standing) and k == len(tries) - 1
-                break
+        got = self._try(r, env, left, attempts)
+        if got is not None and after:
+            near = _starts_near(r, got, after)
+            if near:
+                standing = tuple(_disc(j, _standing(j), r.robot) for j in near)
+                kept = self._try(r, dataclasses.replace(env, obstacles=base + standing), left, attempts)
+                attempts.through = kept is None
+                got = kept or got
         if got is None and before:
             got = self.via_refuge(r, before, base, left, attempts, not_before=-math.inf)
         if got is None:
             return None
         # The single-robot planner does not judge what happens after arrival; a fleet does: a
         # robot parked at its goal must not be in the way of an earlier robot passing it later.
+        goal = np.asarray(r.goal, dtype=np.float64)
         park = max(
             (last_visit(_rows(p), goal, separation(h.robot, r.robot))[0] for h, p in before),
             default=-math.inf,
@@ -529,7 +584,7 @@ class _Planner:
         """
         from .verify import verify
 
-        solo = self.solo[r.id]
+        solo = self.solo(r)
         avoid = [
             (np.asarray(p.waypoints, dtype=np.float64)[:, :2], separation(h.robot, r.robot))
             for h, p in before
@@ -592,6 +647,7 @@ def _prepare_maps(
                     algorithm=algorithm,
                     envelope=envelope,
                     time_budget=None if math.isinf(left) else max(left, 1e-3),
+                    check=False,  # check_fleet did
                 )
             except PlannerError as exc:
                 raise _tag(exc, j, r) from None
@@ -606,6 +662,7 @@ def plan_fleet(
     time_budget: float | None = DEFAULT_TIME_BUDGET,
     max_orders: int = MAX_ORDERS,
     prepared: Mapping[tuple[float, float], Prepared] | None = None,
+    check: bool = True,
 ) -> FleetPlan:
     """Plan every robot of ``fleet`` by prioritised planning (see the module docstring).
 
@@ -624,6 +681,8 @@ def plan_fleet(
         Static maps already prepared (:func:`planner.prepare` of the fleet's obstacles and
         workspace), keyed by the robot size ``(radius, clearance)`` they were prepared for; the
         others are prepared here, one per size.
+    check:
+        ``False``: the caller has run :func:`check_fleet` on ``fleet`` already.
 
     Returns
     -------
@@ -644,20 +703,14 @@ def plan_fleet(
     started = time.perf_counter()
     if max_orders < 1:
         raise ValueError("max_orders must be at least 1")
-    check_fleet(fleet)
+    if check:
+        check_fleet(fleet)
     budget = Budget(time_budget)
     robots = fleet.robots
     index = {r.id: i for i, r in enumerate(robots)}
     planner_ = _Planner(
         fleet, budget, _prepare_maps(fleet, budget, prepared, algorithm, envelope), algorithm, envelope
     )
-    for j, r in enumerate(robots):
-        try:
-            planner_.solo[r.id] = planner_.plan(r, fleet.environment(r), len(robots) - j)
-        except BudgetExceeded as exc:
-            raise _tag(_budget_error(exc, budget), j, r) from None
-        except PlannerError as exc:
-            raise _tag(exc, j, r) from None
     order = _initial_order(fleet)
     tried: set[tuple[int, ...]] = set()
     stats = {"orders": 0, "refuges": 0, "through_starts": 0, "arrive_later": 0}
@@ -674,6 +727,8 @@ def plan_fleet(
                 got = planner_.plan_robot(r, done, [robots[j] for j in order[k + 1 :]], attempts)
             except BudgetExceeded as exc:
                 raise _tag(_budget_error(exc, budget), i, r) from None
+            except PlannerError as exc:  # its solo plan, which a refuge needs, has none: no order helps
+                raise _tag(exc, i, r) from None
             if got is None:
                 failed = (k, attempts)
                 break
@@ -693,6 +748,12 @@ def plan_fleet(
             )
         k, attempts = failed
         i = order[k]
+        try:  # a robot without a plan even alone: no order can help
+            planner_.solo(robots[i])
+        except BudgetExceeded as exc:
+            raise _tag(_budget_error(exc, budget), i, robots[i]) from None
+        except PlannerError as exc:
+            raise _tag(exc, i, robots[i]) from None
         repaired = (i, *(j for j in order if j != i))
         if k == 0 or repaired in tried or len(tried) >= max_orders:
             raise _tag(_failure(robots[i], attempts, len(tried)), index[robots[i].id], robots[i])

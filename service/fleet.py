@@ -167,6 +167,7 @@ def handle_fleet(
                 envelope=options.envelope,
                 time_budget=max(started + budget - time.perf_counter(), 1e-3),
                 prepared=maps,
+                check=False,  # planner.check_fleet ran above
             )
         except planner.BudgetExceeded as exc:
             if time.perf_counter() < started + budget:
