@@ -10,11 +10,12 @@ goal for good once it arrives. The disc of robot ``h`` as robot ``i`` sees it ha
 is keeping the fleet's separation ``radius_h + radius_i + max(clearance_h, clearance_i)``.
 
 The robots not planned yet stand at their starts (the format: a robot occupies its start until it
-departs). The robot being planned first keeps clear of those near its way for the whole horizon, as
-revised prioritised planning does (Čáp et al. 2015), which is what makes a later robot's start
-still free when it sets off. Where it cannot — its goal is such a start (robots trading places), or
-no plan keeps clear — it plans through them, and the robot standing there must then leave in time:
-its own plan, made later against this one, either does or fails. When the single-robot planner
+departs). A robot whose plan comes within the separation of such a start is planned again with
+those robots standing there for good, as revised prioritised planning does (Čáp et al. 2015),
+which is what keeps a later robot's start free until it sets off. Where it cannot keep clear — its
+goal is such a start (robots trading places), or no plan does — it plans through them, and the
+robot standing there must then leave in time: its own plan, made later against this one, either
+does or fails. When the single-robot planner
 finds no plan because it cannot stand aside (it bends only at obstacle corners), the robot is
 routed through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot
 passes, where it waits until the way is free. And since the single-robot planner does not judge

@@ -332,3 +332,37 @@ def test_nothing_is_clipped_at_800_by_600(browser: Any, server: str, console: Co
         assert console.errors == []
     finally:
         context.close()
+
+
+def test_a_fleet_is_planned_and_every_robot_moves_with_the_slider(
+    page: Any, server: str, console: Console
+) -> None:
+    """A fleet example plans through POST /v1/fleet/plan; each robot is drawn in its own colour
+    where the API's plan says, and the slider moves every robot's disc."""
+    scenario = load_document("fleet-swap")
+    open_viewer(page, server)
+    page.select_option("#example", "fleet-swap")
+    page.wait_for_selector("#scenario-name:has-text('a fleet of 2 robots')")
+    page.click("#plan")
+    page.wait_for_selector("#map [data-path-of='west']", state="attached")
+    body = {**scenario, "planner": {"algorithm": "visibility", "envelope": "exact"}}
+    document = httpx.post(f"{server}/v1/fleet/plan", json=body, timeout=30.0).json()
+    assert document["status"] == "ok"
+    colours = set()
+    for robot in document["robots"]:
+        selector = f"#map [data-path-of='{robot['id']}']"
+        points = page.get_attribute(selector, "points") or ""
+        drawn = np.array([[float(v) for v in p.split(",")] for p in points.split()])
+        np.testing.assert_allclose(drawn, [[w["x"], w["y"]] for w in robot["waypoints"]], atol=1e-9)
+        colours.add(page.get_attribute(selector, "stroke"))
+    assert len(colours) == 2
+    set_slider(page, 9.0)
+    for robot in document["robots"]:
+        np.testing.assert_allclose(
+            translate(page, f"#map [data-disc-of='{robot['id']}']"), robot_at(robot, 9.0), atol=1e-6
+        )
+    assert page.text_content("#fig-arrival") == (
+        f"makespan {document['makespan']:.3f} s, sum {document['sum_of_arrivals']:.3f} s"
+    )
+    assert page.locator("#waits li").count() == 2
+    assert console.errors == []
