@@ -546,11 +546,13 @@ class _Planner:
         # robot parked at its goal must not be in the way of an earlier robot passing it later.
         goal = np.asarray(r.goal, dtype=np.float64)
         park = max(
-            (last_visit(_rows(p), goal, separation(h.robot, r.robot))[0] for h, p in before),
+            (last_visit(_rows(p), goal, separation(h.robot, r.robot) - TOUCH_TOL)[0] for h, p in before),
             default=-math.inf,
         )
         if got.duration >= park:
             return got
+        if math.isinf(park):  # an earlier robot parks at this goal: never free (check_fleet forbids it)
+            return None
         attempts.late = True
         return self.via_refuge(r, before, base, left, attempts, not_before=park)
 
@@ -604,7 +606,8 @@ class _Planner:
         env = dataclasses.replace(self.fleet.environment(r), obstacles=base)
         goal = np.asarray(r.goal, dtype=np.float64)
         blame = max(
-            before, key=lambda hp: last_visit(_rows(hp[1]), goal, separation(hp[0].robot, r.robot))[0]
+            before,
+            key=lambda hp: last_visit(_rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0],
         )[0].id
         places: list[Point] = ([r.start] if math.isfinite(not_before) else []) + spots
         for spot in places:

@@ -35,5 +35,12 @@ def assert_valid_fleet_plan(fleet: Fleet, result: FleetPlan) -> None:
     assert math.isclose(result.makespan, max(arrivals)) and math.isclose(
         result.sum_of_arrivals, sum(arrivals)
     )
-    for p in result.plans.values():
-        assert p.lower_bound is not None and p.duration >= p.lower_bound - 1e-9
+    for rid, p in result.plans.items():
+        assert p.lower_bound is not None and p.duration >= p.lower_bound - 1e-9, (
+            rid,
+            p.duration,
+            p.lower_bound,
+            dict(p.stats),
+            [(r.id, r.robot, r.start, r.goal) for r in fleet.robots],
+            [o.shape.bounds for o in fleet.obstacles],
+        )

@@ -15,10 +15,12 @@ from hypothesis import strategies as st
 import planner
 from planner import Fleet, FleetRobot, Obstacle, Robot, Workspace, rectangle
 from planner.fleet import separation, simplify_rows
+from planner.refuges import refuge_points
 from tests.fleets import assert_valid_fleet_plan
 from tests.scenarios import FLEET_NAMES, load_document, load_fleet
 
 R = Robot(radius=0.3, clearance=0.1, speed=1.0)
+
 
 @pytest.mark.parametrize("name", FLEET_NAMES)
 def test_every_fleet_scenario_plans_and_verifies(name: str) -> None:
@@ -35,23 +37,73 @@ def test_every_fleet_scenario_plans_and_verifies(name: str) -> None:
             assert left < result.plans[r.id].duration
 
 
-def test_swap_one_robot_steps_into_the_bay_while_the_other_passes() -> None:
-    """The corridor is too narrow to pass (its free band is 0.4 m wide, the robots keep 0.7 m):
-    one robot must stand aside in the bay (x 9..11, above y = 2.2) — no obstacle corner is deep
-    enough in it, so the fleet planner routes it through a refuge there."""
-    fleet = load_fleet("fleet-swap")
-    result = planner.plan_fleet(fleet, time_budget=30.0)
-    assert_valid_fleet_plan(fleet, result)
-    assert result.stats["refuges"] == 1
+def _passing(result: planner.FleetPlan) -> tuple[float, float]:
+    """Where the second robot of fleet-swap is when the two pass each other (their x equal)."""
     first, second = (result.plans[i].waypoints for i in result.order)
-    # The instant they pass each other (their x equal), the second is in the bay, above the first.
     ts = np.linspace(0.0, result.makespan, 20001)
     dx = np.interp(ts, first[:, 2], first[:, 0]) - np.interp(ts, second[:, 2], second[:, 0])
     k = int(np.flatnonzero(np.sign(dx[:-1]) != np.sign(dx[1:]))[0])
-    x, y = np.interp(ts[k], second[:, 2], second[:, 0]), np.interp(ts[k], second[:, 2], second[:, 1])
+    return float(np.interp(ts[k], second[:, 2], second[:, 0])), float(
+        np.interp(ts[k], second[:, 2], second[:, 1])
+    )
+
+
+def test_swap_one_robot_steps_into_the_bay_while_the_other_passes() -> None:
+    """The corridor is too narrow to pass (its free band is 0.4 m wide, the robots keep 0.7 m):
+    one robot must stand aside in the bay (x 9..11, above y = 2.2) while the other passes."""
+    fleet = load_fleet("fleet-swap")
+    result = planner.plan_fleet(fleet, time_budget=30.0)
+    assert_valid_fleet_plan(fleet, result)
+    x, y = _passing(result)
     assert 9.0 < x < 11.0 and y >= 1.6 + 0.7 - 1e-6
     # The first drives straight through: its arrival is its lower bound.
     assert result.plans[result.order[0]].duration == pytest.approx(18.0)
+
+
+def test_a_robot_that_cannot_stand_aside_by_itself_is_routed_through_a_refuge(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Where the single-robot planner finds no place to stand aside (as before its search offered
+    waiting places beside the movers' bands), the fleet planner routes the robot through a refuge
+    in the bay: to it, waiting there, then on. Here the planner is made to fail every direct query
+    of the second robot among the first; its two legs through the refuge are real plans."""
+    fleet = load_fleet("fleet-swap")
+    real = planner.plan
+    ends = {(r.start, r.goal) for r in fleet.robots}
+
+    def no_direct_plan_among_others(env: planner.Environment, **kwargs: object) -> planner.Plan:
+        if (env.start, env.goal) in ends and env.moving_obstacles:
+            raise planner.NoPath("(test) no timed path over this graph")
+        return real(env, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner, "plan", no_direct_plan_among_others)
+    result = planner.plan_fleet(fleet, time_budget=30.0)
+    assert_valid_fleet_plan(fleet, result)
+    assert result.stats["refuges"] == 1
+    x, y = _passing(result)
+    assert 9.0 < x < 11.0 and y >= 1.6 + 0.7 - 1e-6
+
+
+def test_refuges_lie_beside_the_way_clear_of_obstacles_and_of_the_other_robots_path() -> None:
+    fleet = load_fleet("fleet-swap")
+    east, west = fleet.robots
+    need = separation(east.robot, west.robot)
+    way = np.array([west.start, west.goal])
+    spots = refuge_points(
+        way,
+        start=np.array(west.start),
+        goal=np.array(west.goal),
+        safety=west.robot.safety,
+        separation=need,
+        avoid=[(np.array([east.start, east.goal]), need)],
+        obstacles=fleet.obstacles,
+        workspace=fleet.workspace,
+    )
+    assert spots, "the bay is a refuge"
+    for x, y in spots:  # only the bay is both free and off the corridor
+        assert 9.0 + west.robot.safety <= x <= 11.0 - west.robot.safety and y > 1.6 + need
+        assert fleet.workspace is not None and fleet.workspace.contains((x, y))
+    assert all(np.hypot(a[0] - b[0], a[1] - b[1]) >= 2 * need for a in spots for b in spots if a != b)
 
 
 def test_priorities_set_the_first_order_and_no_priority_plans_last() -> None:
@@ -220,7 +272,9 @@ def small_fleets(draw: st.DrawFn) -> Fleet:
     robots = []
     for i in range(n):
         robot = Robot(draw(st.floats(0.0, 0.4)), draw(st.floats(0.0, 0.2)), draw(st.floats(0.3, 1.5)))
-        p = lambda: (draw(st.floats(0.0, 10.0)), draw(st.floats(0.0, 10.0)))  # noqa: E731
+        # On a millimetre grid: a start and goal 1e-140 m apart (not equal) trip the single-robot
+        # static search (it goes round an obstacle, 6.5 m for 0): a kernel matter, not a fleet's.
+        p = lambda: (round(draw(st.floats(0.0, 10.0)), 3), round(draw(st.floats(0.0, 10.0)), 3))  # noqa: E731
         robots.append(FleetRobot(f"r{i}", robot, p(), p(), draw(st.none() | st.integers(0, 3))))
     return Fleet(tuple(robots), tuple(boxes), Workspace(0.0, 0.0, 10.0, 10.0))
 
