@@ -324,12 +324,18 @@ def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list
     """The robots of ``after`` whose start ``plan``'s path comes closer to than their separation
     from ``r`` — except those whose start is at ``r``'s goal (they have to leave first)."""
     way = np.asarray(plan.waypoints, dtype=np.float64)[:, :2]
-    a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
     starts = np.array([j.start for j in after], dtype=np.float64)
     need = np.array([separation(j.robot, r.robot) for j in after])
-    d = point_segment_distance(starts[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+    # only starts within the path's bounding box (grown by their separation) can be near it
+    lo, hi = way.min(axis=0), way.max(axis=0)
+    box = np.all((starts >= lo - need[:, None]) & (starts <= hi + need[:, None]), axis=1)
     at_goal = np.hypot(*(starts - np.asarray(r.goal, dtype=np.float64)).T) < need + TOUCH_TOL
-    return [j for j, hit in zip(after, (d < need) & ~at_goal, strict=True) if hit]
+    idx = np.flatnonzero(box & ~at_goal)
+    if not len(idx):
+        return []
+    a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
+    d = point_segment_distance(starts[idx, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+    return [after[int(i)] for i in idx[d < need[idx]]]
 
 
 def _standing(other: FleetRobot) -> Array:

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import planner
 from planner import Fleet, FleetRobot, Obstacle, Robot, Workspace, rectangle
 from planner.fleet import separation, simplify_rows
+from planner.geometry import point_segment_distance
 from planner.refuges import refuge_points
 from tests.fleets import assert_valid_fleet_plan
 from tests.scenarios import FLEET_NAMES, load_document, load_fleet
@@ -291,3 +292,41 @@ def test_random_small_fleets_plan_validly_or_fail_naming_a_robot(fleet: Fleet) -
         return
     event(f"planned {len(fleet.robots)} robots")
     assert_valid_fleet_plan(fleet, result)
+
+
+def test_an_earlier_robot_goes_round_a_later_robots_start_rather_than_through_it() -> None:
+    """FORMAT.md: a robot occupies its start until it departs. ``a``'s straight way crosses ``b``'s
+    start; ``a`` is planned again with ``b`` standing there, and goes round it."""
+    robots = (
+        FleetRobot("a", R, (1.0, 5.0), (9.0, 5.0), priority=0),
+        FleetRobot("b", R, (5.0, 5.0), (5.0, 9.0), priority=1),
+    )
+    fleet = Fleet(robots, workspace=Workspace(0, 0, 10, 10))
+    result = planner.plan_fleet(fleet)
+    assert_valid_fleet_plan(fleet, result)
+    assert result.stats["through_starts"] == 0
+    way = result.plans["a"].waypoints[:, :2]
+    gap = point_segment_distance(np.array([[5.0, 5.0]]), way[:-1], way[1:]).min()
+    assert gap >= separation(R, R) - 1e-6
+
+
+def test_where_no_way_keeps_clear_of_a_later_start_the_later_robot_leaves_in_time() -> None:
+    """``b`` starts in the middle of a corridor ``a`` must drive through: ``a`` cannot keep clear of
+    it, so it plans through, and ``b`` — planned against ``a`` — leaves ahead of it."""
+    walls = (
+        Obstacle("south", rectangle((2.0, 0.0), (10.0, 1.0))),
+        Obstacle("north", rectangle((2.0, 2.2), (10.0, 4.0))),
+    )
+    robots = (
+        FleetRobot("a", R, (0.5, 1.6), (11.5, 1.6), priority=0),
+        FleetRobot("b", R, (6.0, 1.6), (11.5, 3.5), priority=1),
+    )
+    fleet = Fleet(robots, walls, Workspace(0.0, 0.0, 12.0, 4.0))
+    result = planner.plan_fleet(fleet, time_budget=30.0)
+    assert_valid_fleet_plan(fleet, result)
+    assert result.order == ("a", "b") and result.stats["through_starts"] == 1
+    b = result.plans["b"].waypoints
+    a = result.plans["a"].waypoints
+    a_there = float(np.interp(6.0 - separation(R, R), a[:, 0], a[:, 2]))
+    b_gone = float(b[np.flatnonzero(np.hypot(b[:, 0] - 6.0, b[:, 1] - 1.6) > 1e-9)[0], 2])
+    assert b_gone < a_there
