@@ -15,10 +15,10 @@ those robots standing there for good, as revised prioritised planning does (Čá
 which is what keeps a later robot's start free until it sets off. Where it cannot keep clear — its
 goal is such a start (robots trading places), or no plan does — it plans through them, and the
 robot standing there must then leave in time: its own plan, made later against this one, either
-does or fails. When the single-robot planner
-finds no plan because it cannot stand aside (it bends only at obstacle corners), the robot is
-routed through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot
-passes, where it waits until the way is free. And since the single-robot planner does not judge
+does or fails. When the single-robot planner finds no plan because it cannot stand aside (it bends
+only at obstacle corners and at waiting places beside the movers' bands), the robot is routed
+through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot passes,
+where it waits until the way is free. And since the single-robot planner does not judge
 what happens after arrival while a fleet does (a parked robot still occupies its goal), a robot
 whose goal an earlier robot passes after it would arrive is made to arrive later: it waits at its
 start or at a refuge first (:meth:`_Planner.via_refuge`).

@@ -1,10 +1,10 @@
 """Refuges: places beside a robot's way where it can stand aside while another robot passes.
 
-The single-robot planner bends only at the static map's vertices and at stopping points of the
-moving obstacles' envelopes (:mod:`planner.sipp`), so a robot meeting another head-on in a corridor
-with a passing bay finds no place *inside* the bay to wait: the bay's corners are too close to the
-corridor. The fleet planner (:mod:`planner.fleet`) then routes the robot through a refuge — first to
-the refuge, then on to its goal, waiting there as long as it must.
+The single-robot planner bends only at the static map's vertices and at the stopping and waiting
+places it derives from the moving obstacles' envelopes (:mod:`planner.sipp`). Where none of them
+lets a robot stand aside — say in a passing bay whose corners are too close to the corridor, and
+no waiting place reaches inside — the fleet planner (:mod:`planner.fleet`) routes the robot through
+a refuge: first to the refuge, then on to its goal, waiting there as long as it must.
 
 A refuge is a point off the robot's shortest path, at a few multiples of the robots' separation to
 either side of it, that is
