@@ -1,7 +1,8 @@
 """Detour's planner core: path planning for a disc robot among static and moving obstacles.
 
 Pure functions on immutable values; no I/O, no pydantic, no web framework. The one entry point is
-:func:`plan`; :func:`verify` checks any plan independently.
+:func:`plan`; :func:`verify` checks any plan independently. Many robots at once:
+:func:`plan_fleet`, checked by :func:`verify_fleet`.
 
 >>> from planner import Environment, Robot, plan
 >>> env = Environment(Robot(radius=0.2, clearance=0.1, speed=0.5), start=(0.0, 0.0), goal=(3.0, 4.0))
@@ -25,7 +26,8 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
-from .fleet_verify import FleetMember, FleetReport, verify_fleet
+from .fleet import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
+from .fleet_verify import FleetConflict, FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .geometry import TOUCH_TOL
 from .model import (
@@ -57,7 +59,11 @@ __all__ = [
     "BudgetExceeded",
     "Circle",
     "Environment",
+    "Fleet",
+    "FleetConflict",
     "FleetMember",
+    "FleetPlan",
+    "FleetRobot",
     "FleetReport",
     "GoalBlocked",
     "InvalidEnvironment",
@@ -74,6 +80,8 @@ __all__ = [
     "Trajectory",
     "Wait",
     "Workspace",
+    "check_fleet",
+    "plan_fleet",
     "polygon",
     "rectangle",
     "verify_fleet",
@@ -155,8 +163,11 @@ def prepare(
     algorithm: str = "visibility",
     envelope: str | None = None,
     time_budget: float | None = None,
+    check: bool = True,
 ) -> Prepared:
     """Prepare ``env``'s static obstacles for many queries (see :class:`Prepared`).
+
+    ``check=False``: the caller vouches that ``env`` passes the checks (as for :func:`plan`).
 
     Raises
     ------
@@ -166,7 +177,7 @@ def prepare(
         Preparing took longer than ``time_budget`` seconds.
     """
     algorithm, envelope = _names(algorithm, envelope)
-    shapes = check_environment(env)
+    shapes = check_environment(env) if check else None
     origin = frame_origin(env)
     env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
@@ -192,6 +203,7 @@ def plan(
     envelope: str | None = None,
     time_budget: float | None = 1.0,
     prepared: Prepared | None = None,
+    check: bool = True,
 ) -> Plan:
     """Plan a collision-free, timed path from ``env.start`` to ``env.goal``.
 
@@ -210,6 +222,11 @@ def plan(
     prepared:
         :func:`prepare` of an environment with the same static part, algorithm and envelope; the
         caller vouches that the static part is the same.
+    check:
+        ``False``: the caller vouches that ``env`` passes :func:`planner.checks.check_environment`
+        (its topology, start and goal), which is then not repeated. :func:`plan_fleet` checks a
+        fleet once and plans each robot many times among discs it builds itself; the check of a
+        large map costs more than a plan.
 
     Returns
     -------
@@ -228,9 +245,10 @@ def plan(
         raise ValueError(
             f"prepared for {prepared.algorithm}/{prepared.envelope}, asked for {algorithm}/{envelope}"
         )
-    # A prepared map's static shapes were checked when it was prepared (the caller vouches that
-    # the static part is the same), so only what this query adds is checked again.
-    check_environment(env, static=prepared.static_shapes if prepared is not None else None)
+    if check:
+        # A prepared map's static shapes were checked when it was prepared (the caller vouches that
+        # the static part is the same), so only what this query adds is checked again.
+        check_environment(env, static=prepared.static_shapes if prepared is not None else None)
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
     # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.
