@@ -61,8 +61,10 @@ def check_honest(env: planner.Environment, algorithm: str, exc: planner.PlannerE
     if static_has_path and algorithm == "visibility":
         # With a static path, no plan at all needs a mover that stays (comes to rest) in the way, or
         # the search's bound on expansions (an honest "gave up", named in the message).
+        # (Creeping slower than 1e-6 m/s — 10 m over the timing layer's 1e7 s horizon — is resting.)
         parks = any(
-            o.trajectory is not None and not np.any(o.trajectory.tail_velocity) for o in env.moving_obstacles
+            o.trajectory is not None and float(np.hypot(*o.trajectory.tail_velocity)) <= 1e-6
+            for o in env.moving_obstacles
         )
         assert parks or "expansions" in exc.message, exc.message
 
