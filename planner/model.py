@@ -212,6 +212,7 @@ class Environment:
     goal: Point
     obstacles: tuple[Obstacle, ...] = ()
     workspace: Workspace | None = None
+    _extent: float | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def static_obstacles(self) -> tuple[Obstacle, ...]:
@@ -223,14 +224,31 @@ class Environment:
 
     @property
     def extent(self) -> float:
-        """Largest absolute coordinate in the scene (for :func:`planner.geometry.tolerance`)."""
+        """Largest absolute coordinate in the scene (for :func:`planner.geometry.tolerance`).
+
+        Computed once per environment (every query of the planners asks for it) and with one
+        numpy reduction over all polygon vertices: a scene of thousands of obstacles would
+        otherwise spend milliseconds here on every call.
+        """
+        got = self._extent
+        if got is not None:
+            return got
         values = [abs(self.start[0]), abs(self.start[1]), abs(self.goal[0]), abs(self.goal[1])]
         if self.workspace is not None:
             w = self.workspace
             values += [abs(w.min_x), abs(w.min_y), abs(w.max_x), abs(w.max_y)]
+        rings = []
         for o in self.obstacles:
-            values += [abs(v) for v in o.shape.bounds]
-        return max(values)
+            shape = o.shape
+            if isinstance(shape, Circle):
+                values.append(float(np.abs(shape.center).max()) + shape.radius)
+            else:
+                rings.append(shape.vertices)
+        if rings:
+            values.append(float(np.abs(np.concatenate(rings)).max()))
+        got = float(max(values))
+        object.__setattr__(self, "_extent", got)
+        return got
 
 
 @dataclass(frozen=True, slots=True)
