@@ -26,7 +26,7 @@ from .environment import (
     Vec2,
     WorkspaceIn,
 )
-from .plan import ErrorBody, PlanDocument
+from .plan import ErrorDocument, PlanDocument
 
 __all__ = [
     "MAX_ROBOTS",
@@ -35,7 +35,6 @@ __all__ = [
     "FleetRequest",
     "FleetRobotPlanOut",
     "FleetPlanDocument",
-    "FleetErrorBody",
     "FleetErrorDocument",
     "FleetResponse",
     "is_fleet_document",
@@ -56,7 +55,10 @@ class FleetRobotIn(BaseModel):
     start: Vec2
     goal: Vec2
     priority: Annotated[int, Strict()] | None = Field(
-        None, ge=-1_000_000, le=1_000_000, description="lower plans first; without one, after all with one"
+        None,
+        ge=-1_000_000,
+        le=1_000_000,
+        description="no unit, a rank: lower plans first; without one, after all with one",
     )
 
 
@@ -134,29 +136,22 @@ class FleetPlanDocument(BaseModel):
     makespan: float = Field(description="the last arrival, seconds")
     sum_of_arrivals: float = Field(description="the sum of the robots' arrival times, seconds")
     lower_bounds: dict[str, float] = Field(
-        description="``makespan`` and ``sum_of_arrivals`` of each robot's shortest path alone "
-        "(length / speed): no fleet plan is faster"
+        description="seconds: ``makespan`` and ``sum_of_arrivals`` of each robot's shortest path "
+        "alone (length / speed); no fleet plan is faster"
     )
     order: list[str] = Field(description="the priority order the robots were planned in")
     compute_ms: float = Field(description="planning wall time of the whole fleet, milliseconds")
-    stats: dict[str, int] = Field(description="orders tried, refuges used, planner calls")
+    stats: dict[str, int] = Field(
+        description="search statistics, each a count: priority orders tried, refuges used, "
+        "single-robot planner calls, ..."
+    )
     request_id: str | None = Field(None, description="echoed from the request")
 
 
-class FleetErrorBody(ErrorBody):
-    """An error of a fleet: ``robot`` names the robot it is about, where there is one (with
-    ``obstacle`` naming the other robot when two overlap)."""
-
-    robot: str | None = Field(None, description="the robot at fault, where there is one")
-
-
-class FleetErrorDocument(BaseModel):
-    """A fleet's error; ``status`` is ``"no_path"`` for a valid fleet without a plan found."""
-
-    model_config = _out
-    status: Literal["error", "no_path"]
-    error: FleetErrorBody
-    request_id: str | None = Field(None, description="echoed from the request, where it could be read")
+FleetErrorDocument = ErrorDocument
+"""A fleet's error is the one error document (:class:`schemas.plan.ErrorDocument`), whose
+``error.robot`` names the robot the error is about; ``status`` is ``"no_path"`` for a valid fleet
+without a plan found."""
 
 
 FleetResponse = Annotated[FleetPlanDocument | FleetErrorDocument, Field(discriminator="status")]

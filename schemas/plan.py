@@ -159,7 +159,8 @@ class FieldError(BaseModel):
 
 
 class ErrorBody(BaseModel):
-    """What went wrong, for machines (``code``, ``obstacle``, ``field``) and people (``message``)."""
+    """What went wrong, for machines (``code``, ``obstacle``, ``field``, ``robot``) and people
+    (``message``)."""
 
     model_config = _out
     code: ErrorCode
@@ -172,6 +173,11 @@ class ErrorBody(BaseModel):
         None,
         description="every problem of an invalid body, when it has more than one (the first is "
         "``message`` and ``field``); absent otherwise",
+    )
+    robot: str | None = Field(
+        None,
+        description="a fleet's error (``POST /v1/fleet/plan``): the robot it is about, where there is "
+        "one (``obstacle`` names the other robot when two overlap); absent otherwise",
     )
 
 

@@ -185,16 +185,15 @@ def codes_of_status(status: int) -> list[str]:
     return sorted(found, key=list(CODES).index)
 
 
-def error_responses(*statuses: int, model: type[Any] | None = None) -> dict[int | str, dict[str, Any]]:
-    """OpenAPI ``responses`` for error ``statuses``: the one error schema (``model``, default
-    :class:`schemas.plan.ErrorDocument`; a fleet's adds the robot), the codes described."""
+def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for error ``statuses``: the one error schema, the codes described."""
     from schemas.plan import ErrorDocument
 
     responses: dict[int | str, dict[str, Any]] = {}
     for status in statuses:
         codes = codes_of_status(status)
         description = "; ".join(f"`{code}`: {CODES[code].meaning}" for code in codes)
-        responses[status] = {"model": model or ErrorDocument, "description": description}
+        responses[status] = {"model": ErrorDocument, "description": description}
     return responses
 
 

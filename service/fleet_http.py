@@ -13,7 +13,7 @@ from typing import Annotated
 from fastapi import APIRouter, Body, Depends, Request, Response
 from fastapi.openapi.models import Example
 
-from schemas.fleet import FleetErrorDocument, FleetPlanDocument, FleetRequest, FleetResponse
+from schemas.fleet import FleetPlanDocument, FleetRequest, FleetResponse
 from schemas.fleet_convert import fleet_plans_from_document, to_fleet
 
 from . import fleet
@@ -55,7 +55,7 @@ def build_fleet_router(examples: Mapping[str, Example] | None = None) -> APIRout
         "/fleet/plan",
         operation_id="planFleet",
         response_model=FleetResponse,
-        responses=error_responses(401, 408, 413, 415, 422, 431, 500, 503, model=FleetErrorDocument),
+        responses=error_responses(401, 408, 413, 415, 422, 431, 500, 503),
         summary="Plan every robot of a fleet, conflict-free",
         description="200 answers a fleet plan (`status: ok`) or `status: no_path`. " + _DESCRIPTION,
     )
@@ -72,7 +72,7 @@ def build_fleet_router(examples: Mapping[str, Example] | None = None) -> APIRout
                 "description": "an animated SVG of the fleet's plans, one colour per robot; for "
                 "`no_path`, of the scene with the reason (header `X-Detour-Status: no_path`)",
             },
-            **error_responses(401, 408, 413, 415, 422, 431, 500, 503, model=FleetErrorDocument),
+            **error_responses(401, 408, 413, 415, 422, 431, 500, 503),
         },
         tags=["pictures"],
         summary="Plan a fleet, and answer a picture of it",

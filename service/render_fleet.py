@@ -265,7 +265,7 @@ def render_fleet_from_documents(fleet_doc: dict[str, Any], plan_doc: dict[str, A
         }
         return render_fleet_svg(fleet, fleet_plans_from_document(doc), figures=figures)
     err = FleetErrorDocument.model_validate(plan_doc)
-    text = error_text(err)  # type: ignore[arg-type]  # the same fields, plus the robot
+    text = error_text(err)
     if err.error.robot:
         text += f" [robot {err.error.robot}]"
     return render_fleet_svg(fleet, None, error=text, highlight=err.error.robot or err.error.obstacle)

@@ -784,8 +784,9 @@ def test_metrics_have_process_metrics_request_durations_and_no_created_series(cl
     assert "_created" not in text
 
 
-UNIT_WORDS = ("metres", "seconds", "milliseconds", "metres per second", "count", "statistics")
-"""What a numeric field's description must name: its unit, or that it counts (search statistics)."""
+UNIT_WORDS = ("metres", "seconds", "milliseconds", "metres per second", "count", "statistics", "no unit")
+"""What a numeric field's description must name: its unit, that it counts (search statistics), or
+that it has none (a fleet robot's ``priority`` is a rank)."""
 
 
 def _numeric(schema: dict[str, Any]) -> bool:
