@@ -510,7 +510,8 @@ def test_a_replica_whose_threads_died_is_not_ready_and_withdraws_its_token(
             503,
             {"status": "not_ready", "checks": {"planner": "ok", "zenoh": "unavailable (no planning thread)"}},
         )
-        _wait(lambda: not [r for r in session.liveliness().get("detour/replicas/*", timeout=1) if r.ok])
+        # Each liveliness query may take its whole 1 s timeout: leave a loaded machine room.
+        _wait(lambda: not [r for r in session.liveliness().get("detour/replicas/*", timeout=1) if r.ok], 20.0)
         assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
         assert client.post("/v1/plan", json=SMALL).status_code == 200  # HTTP still serves
 
