@@ -175,6 +175,13 @@ class StaticMap:
             if not self.in_workspace(s):
                 raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
             return as_points([s]), stats
+        if float(np.hypot(*(g - s))) <= self.tol:
+            # Closer than the tolerance: the search's tangents have no direction there, and the
+            # straight step is the answer wherever the two points may stand.
+            for p in (s, g):
+                if not self.in_workspace(p):
+                    raise NoPath("start or goal lies outside the workspace", point=(float(p[0]), float(p[1])))
+            return as_points([s, g]), stats
         a, b = s - self._origin, g - self._origin
         try:
             status, pts, _, expansions, pushes, checks = self._kernel.shortest_path(

@@ -28,6 +28,7 @@ from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
 from planner.envelopes import envelope_geometry
 from planner.geometry import polyline_length
 from planner.model import Shape
+from planner.verify import assert_valid
 from planner.visibility import PATH_LENGTH_BOUND, path_plan, plan_visibility, prepare, shortest_path
 from tests.planner.reference import reference_length
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
@@ -290,3 +291,14 @@ def test_unknown_envelope_is_invalid() -> None:
     env = load_environment("edge-empty")
     with pytest.raises(planner.InvalidEnvironment):
         prepare(env.obstacles, env.robot, envelope="round")
+
+
+def test_a_goal_within_the_tolerance_of_the_start_is_one_tiny_step() -> None:
+    """Found by the fleet tests: a goal 3e-16 m from the start was answered ``no_path`` (and 1e-20 m
+    off, a 6.47 m detour): the search's tangents have no direction at that distance."""
+    box = Obstacle("b", rectangle((3.0, 0.0), (4.0, 2.0)))
+    for goal in [(1.0 + 3e-16, 1.0), (1.0, 1.0 + 1e-15), (1.0 + 1e-12, 1.0 - 1e-12)]:
+        env = Environment(Robot(0.2, 0.1, 1.0), (1.0, 1.0), goal, (box,), Workspace(0, 0, 10, 10))
+        result = planner.plan(env, time_budget=None)
+        assert_valid(env, result)
+        assert result.length < 1e-11
