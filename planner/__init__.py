@@ -46,6 +46,7 @@ from .model import (
     rectangle,
 )
 from .motion import Trajectory
+from .verify import Report, Violation, assert_valid, verify  # the function: planner.verify(env, plan)
 
 __all__ = [
     "ALGORITHMS",
@@ -73,17 +74,21 @@ __all__ = [
     "PlannerError",
     "Point",
     "Polygon",
+    "Report",
     "Robot",
     "SearchCapReached",
     "Segment",
     "StartBlocked",
     "Trajectory",
+    "Violation",
     "Wait",
     "Workspace",
+    "assert_valid",
     "check_fleet",
     "plan_fleet",
     "polygon",
     "rectangle",
+    "verify",
     "verify_fleet",
 ]
 
