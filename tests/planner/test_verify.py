@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import importlib
 import math
 import time
 from collections.abc import Sequence
@@ -19,7 +20,6 @@ import shapely
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import planner.verify as verify_module
 from planner.geometry import Array, as_points
 from planner.model import (
     Circle,
@@ -487,7 +487,8 @@ def test_segment_to_circle_clearance_is_centre_distance_minus_radius(
 
 
 def test_verify_shares_no_code_with_the_planners() -> None:
-    tree = ast.parse(Path(verify_module.__file__).read_text())
+    module = importlib.import_module("planner.verify")  # planner.verify itself is the function
+    tree = ast.parse(Path(module.__file__ or "").read_text())
     imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
     imported |= {
         alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names
