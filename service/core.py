@@ -32,6 +32,7 @@ from pydantic import ValidationError
 import planner
 from schemas.convert import plan_document, to_environment
 from schemas.environment import BatchRequest, PlanRequest, PolygonIn
+from schemas.fleet import FleetRequest
 
 from .errors import (
     InvalidRequest,
@@ -101,8 +102,9 @@ def _replace_surrogates(value: Any) -> Any:
     return value
 
 
-def check_limits(request: PlanRequest, settings: Settings) -> None:
-    """Raise :class:`TooLarge` if the environment is beyond this server's configured size limits.
+def check_limits(request: PlanRequest | FleetRequest, settings: Settings) -> None:
+    """Raise :class:`TooLarge` if the environment (of one robot or a fleet) is beyond this
+    server's configured size limits.
 
     The schema's own caps are hard limits of the format; these are the operator's, usually smaller.
     """
@@ -123,8 +125,9 @@ def check_limits(request: PlanRequest, settings: Settings) -> None:
             )
 
 
-def budget_seconds(request: PlanRequest, settings: Settings) -> float:
-    """The planning time budget of ``request``: its own, or the server's default; at most the cap."""
+def budget_seconds(request: PlanRequest | FleetRequest, settings: Settings) -> float:
+    """The planning time budget of ``request``: its own (at most the cap), or the server's default
+    — for a fleet, the default per robot, at most the cap."""
     options = request.planner
     if "time_budget_ms" in options.model_fields_set:
         ms = options.time_budget_ms
@@ -134,6 +137,8 @@ def budget_seconds(request: PlanRequest, settings: Settings) -> float:
                 f"({settings.max_time_budget_ms} ms)",
                 field="planner.time_budget_ms",
             )
+    elif isinstance(request, FleetRequest):
+        ms = min(settings.default_time_budget_ms * len(request.robots), settings.max_time_budget_ms)
     else:
         ms = settings.default_time_budget_ms
     return ms / 1000.0

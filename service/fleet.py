@@ -21,12 +21,12 @@ from typing import Any
 from pydantic import ValidationError
 
 import planner
-from schemas.environment import PlanRequest, PolygonIn, RobotIn
+from schemas.environment import PlanRequest, RobotIn
 from schemas.fleet import FleetRequest
 from schemas.fleet_convert import fleet_error_document, fleet_plan_document, to_fleet
 
-from .core import Outcome, PlanObserver, _parse, dump_document, prepared_maps
-from .errors import InvalidRequest, TooLarge, error_outcome, from_validation_errors, request_id_of
+from .core import Outcome, PlanObserver, _parse, budget_seconds, check_limits, dump_document, prepared_maps
+from .errors import error_outcome, from_validation_errors, request_id_of
 from .settings import Settings, get_settings
 
 __all__ = [
@@ -34,7 +34,6 @@ __all__ = [
     "handle_fleet",
     "handle_fleet_object",
     "handle_fleet_bytes",
-    "fleet_budget_seconds",
     "robot_plans",
 ]
 
@@ -58,43 +57,6 @@ def _timeout(budget: float, settings: Settings, robot: str | None) -> planner.Bu
         f"(this server allows up to {settings.max_time_budget_ms} ms) or plan fewer robots at once",
         robot_id=robot,
     )
-
-
-def check_fleet_limits(request: FleetRequest, settings: Settings) -> None:
-    """Raise :class:`TooLarge` for a fleet beyond this server's configured size limits (as
-    :func:`service.core.check_limits` for one robot)."""
-    n = len(request.obstacles)
-    if n > settings.max_obstacles:
-        raise TooLarge(
-            f"obstacles: {n} obstacles exceed this server's limit of {settings.max_obstacles}",
-            field="obstacles",
-        )
-    for i, obstacle in enumerate(request.obstacles):
-        shape = obstacle.shape
-        if isinstance(shape, PolygonIn) and len(shape.points) > settings.max_polygon_points:
-            field = f"obstacles[{i}].shape.points"
-            raise TooLarge(
-                f"{field}: {len(shape.points)} points exceed this server's limit of "
-                f"{settings.max_polygon_points}",
-                field=field,
-            )
-
-
-def fleet_budget_seconds(request: FleetRequest, settings: Settings) -> float:
-    """The whole fleet's budget: the request's own (at most the server's cap), else the server's
-    default per robot, at most the cap."""
-    options = request.planner
-    if "time_budget_ms" in options.model_fields_set:
-        ms = options.time_budget_ms
-        if ms > settings.max_time_budget_ms:
-            raise InvalidRequest(
-                f"planner.time_budget_ms: {ms} ms is more than this server allows "
-                f"({settings.max_time_budget_ms} ms)",
-                field="planner.time_budget_ms",
-            )
-    else:
-        ms = min(settings.default_time_budget_ms * len(request.robots), settings.max_time_budget_ms)
-    return ms / 1000.0
 
 
 def _maps(
@@ -151,8 +113,8 @@ def handle_fleet(
     rid = request.request_id
     options = request.planner
     try:
-        check_fleet_limits(request, settings)
-        budget = fleet_budget_seconds(request, settings)
+        check_limits(request, settings)
+        budget = budget_seconds(request, settings)
         fleet = to_fleet(request)
         planner.check_fleet(fleet)  # before preparing maps: overlapping robots are a 422 at once
     except Exception as exc:
