@@ -459,13 +459,7 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
     V2 box_lo{std::min(a.x, b.x), std::min(a.y, b.y)}, box_hi{std::max(a.x, b.x), std::max(a.y, b.y)};
     const int64_t stride = static_cast<int64_t>(polys_.size() + discs_.size());
-    thread_local std::vector<int32_t> near;
-    candidates(box_lo, box_hi, near);
-    for (int32_t pi : near) {
-        const Piece& pc = pieces_[pi];
-        double ta, tb;
-        V2 off;
-        if (!window(pc, box_lo, box_hi, t_from, ta, tb, off)) continue;
+    for_each_window(box_lo, box_hi, t_from, [&](int32_t pi, const Piece& pc, double ta, double tb, V2 off) {
         const Mover& m = movers_[pc.mover];
         int64_t base = static_cast<int64_t>(pi) * stride;
         for (int32_t k : m.polys) polygon_regions(polys_[k], a, u, length, off, pc.vel, ta, tb, base + k, out);
@@ -474,7 +468,7 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
             int64_t group = base + (d.part >= 0 ? d.part : static_cast<int64_t>(polys_.size()) + k);
             disc_regions(d, a, u, length, off, pc.vel, ta, tb, group, out);
         }
-    }
+    });
     return out;
 }
 
@@ -582,13 +576,7 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
 }
 
 void Movers::standing(V2 p, double t_from, std::vector<Interval>& out) const {
-    thread_local std::vector<int32_t> near;
-    candidates(p, p, near);
-    for (int32_t pi : near) {
-        const Piece& pc = pieces_[pi];
-        double ta, tb;
-        V2 off;
-        if (!window(pc, p, p, t_from, ta, tb, off)) continue;
+    for_each_window(p, p, t_from, [&](int32_t, const Piece& pc, double ta, double tb, V2 off) {
         const Mover& m = movers_[pc.mover];
         V2 w = pc.vel;
         for (int32_t k : m.polys) {
@@ -623,7 +611,7 @@ void Movers::standing(V2 p, double t_from, std::vector<Interval>& out) const {
             double lo = ta + std::max(a, 0.0), hi = std::min(tb, ta + b);
             if (hi > lo) out.push_back({lo, hi, pc.mover});
         }
-    }
+    });
 }
 
 }  // namespace detour

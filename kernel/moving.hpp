@@ -147,6 +147,18 @@ class Movers {
     // the pieces whose sweep is unbounded are always candidates).
     void candidates(V2 lo, V2 hi, std::vector<int32_t>& out) const;
     void build_grid();
+    // fn(piece index, piece, ta, tb, offset at ta) for every piece whose mover can be over the box
+    // [lo, hi] during [ta, tb] (from t_from on), in index order.
+    template <class Fn>
+    void for_each_window(V2 lo, V2 hi, double t_from, Fn&& fn) const {
+        thread_local std::vector<int32_t> near;  // per thread: fn must not call back in
+        candidates(lo, hi, near);
+        for (int32_t pi : near) {
+            double ta, tb;
+            V2 off;
+            if (window(pieces_[pi], lo, hi, t_from, ta, tb, off)) fn(pi, pieces_[pi], ta, tb, off);
+        }
+    }
 
     // Sub-interval [ta, tb] of piece k's time when its mover's bounds can overlap the box.
     bool window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const;
