@@ -11,7 +11,7 @@ import time
 
 from .errors import BudgetExceeded
 
-__all__ = ["Budget"]
+__all__ = ["Budget", "seconds_left", "timed_out"]
 
 
 class Budget:
@@ -54,3 +54,14 @@ class Budget:
 
     def expired(self) -> bool:
         return self.deadline is not None and time.perf_counter() > self.deadline
+
+
+def seconds_left(budget: Budget | None) -> float:
+    """The compiled kernel's deadline argument: seconds left of ``budget`` (``inf`` for none)."""
+    return float("inf") if budget is None else budget.remaining()
+
+
+def timed_out(budget: Budget | None) -> BudgetExceeded:
+    """The typed error for a kernel call that ran out of ``budget``."""
+    limit = "" if budget is None or budget.seconds is None else f" of {budget.seconds:g} s"
+    return BudgetExceeded(f"planning exceeded its time budget{limit}")

@@ -21,13 +21,11 @@ Minkowski sums, so the timing is safe for the true shapes.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from . import _kernel
-from .budget import Budget
-from .errors import BudgetExceeded, NoPath
+from .budget import Budget, seconds_left, timed_out
+from .errors import NoPath
 from .geometry import Array
 from .model import Wait
 from .movers import MovingSet
@@ -67,17 +65,6 @@ def waits_of(rows: Array, movers: MovingSet) -> tuple[Wait, ...]:
     )
 
 
-def seconds_left(budget: Budget | None) -> float:
-    """The kernel's deadline argument: seconds left of ``budget`` (``inf`` for none)."""
-    return math.inf if budget is None else budget.remaining()
-
-
-def kernel_timeout(budget: Budget | None) -> BudgetExceeded:
-    """The typed error for a kernel call that ran out of ``budget``."""
-    limit = "" if budget is None or budget.seconds is None else f" of {budget.seconds:g} s"
-    return BudgetExceeded(f"planning exceeded its time budget{limit}")
-
-
 def tune_velocity(
     polyline: Array,
     movers: MovingSet,
@@ -110,7 +97,7 @@ def tune_velocity(
             pts, float(speed), float(tol), seconds_left(budget)
         )
     except _kernel.KernelTimeout:
-        raise kernel_timeout(budget) from None
+        raise timed_out(budget) from None
     if status == 0:
         out = np.array(rows)
         out.setflags(write=False)

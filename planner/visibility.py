@@ -54,9 +54,9 @@ from typing import Any
 import numpy as np
 
 from . import _kernel
-from .budget import Budget
+from .budget import Budget, seconds_left, timed_out
 from .envelopes import ENVELOPE_KINDS, box_envelope
-from .errors import BudgetExceeded, InvalidEnvironment, NoPath, SearchCapReached
+from .errors import InvalidEnvironment, NoPath, SearchCapReached
 from .geometry import TOUCH_TOL, Array, as_points, tolerance
 from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
 from .movers import MovingSet, movers_of
@@ -185,10 +185,10 @@ class StaticMap:
         a, b = s - self._origin, g - self._origin
         try:
             status, pts, _, expansions, pushes, checks = self._kernel.shortest_path(
-                float(a[0]), float(a[1]), float(b[0]), float(b[1]), _seconds(budget)
+                float(a[0]), float(a[1]), float(b[0]), float(b[1]), seconds_left(budget)
             )
         except _kernel.KernelTimeout:
-            raise _timeout(budget) from None
+            raise timed_out(budget) from None
         stats.update(expansions=int(expansions), pushes=int(pushes), visibility_checks=int(checks))
         if status == 3:
             raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
@@ -283,10 +283,10 @@ class StaticMap:
                 float(self.tol),
                 float(upper),
                 int(max_expansions),
-                _seconds(budget),
+                seconds_left(budget),
             )
         except _kernel.KernelTimeout:
-            raise _timeout(budget) from None
+            raise timed_out(budget) from None
         stats = {
             "expansions": int(expansions),
             "graph_vertices": int(vertices),
@@ -356,15 +356,6 @@ def _standing_points(kernel: Any) -> tuple[Array, Array, Array]:
     if not pts:
         return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
     return np.vstack(pts), np.vstack(e_in), np.vstack(e_out)
-
-
-def _seconds(budget: Budget | None) -> float:
-    return math.inf if budget is None else budget.remaining()
-
-
-def _timeout(budget: Budget | None) -> BudgetExceeded:
-    limit = "" if budget is None or budget.seconds is None else f" of {budget.seconds:g} s"
-    return BudgetExceeded(f"planning exceeded its time budget{limit}")
 
 
 def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[float, Array]:
@@ -456,10 +447,10 @@ def prepare(
             kernel_safety,
             tol,
             ws,
-            _seconds(budget),
+            seconds_left(budget),
         )
     except _kernel.KernelTimeout:
-        raise _timeout(budget) from None
+        raise timed_out(budget) from None
     return StaticMap(kernel, envelope=envelope, safety=safety, tol=tol, origin=origin, workspace=workspace)
 
 
