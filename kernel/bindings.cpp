@@ -266,8 +266,6 @@ NB_MODULE(_kernel, m) {
                     "Movers from trajectory knots (mover, t, ox, oy; grouped by mover, times increasing from "
                     "0), tail velocities (count, 2), simple CCW polygons (concatenated, offsets, owner per "
                     "polygon) grown by `grow`, and discs (mover, x, y, r).")
-        .def_prop_ro("count", &detour::Movers::count)
-        .def_prop_ro("part_count", &detour::Movers::part_count)
         .def(
             "standing",
             [](const detour::Movers& mv, double x, double y, double t_from) {
@@ -325,13 +323,6 @@ NB_MODULE(_kernel, m) {
             "The leg's regions as rows (mover, kind 0 polygon / 1 band / 2 ellipse, smallest arc length, "
             "first time, last time).")
         .def(
-            "offset_at", [](const detour::Movers& mv, int32_t i, double t) {
-                if (i < 0 || i >= mv.count()) throw std::invalid_argument("mover out of range");
-                V2 o = mv.offset_at(i, t);
-                return nb::make_tuple(o.x, o.y);
-            },
-            "i"_a, "t"_a)
-        .def(
             "tune_velocity",
             [](const detour::Movers& mv, const Points& polyline, double speed, double tol, double seconds) {
                 std::vector<V2> path = as_points(polyline);
@@ -361,17 +352,5 @@ NB_MODULE(_kernel, m) {
                 }
                 return r;
             },
-            "rows"_a, "(mover, time) of the first entry of timed rows into a moving envelope; mover -1: none.")
-        .def(
-            "side_step_points",
-            [](const detour::Movers& mv, const Points& path, double margin) {
-                std::vector<V2> trail;
-                std::vector<V2> pts = detour::side_step_points(as_points(path), mv, margin, &trail);
-                pts.insert(pts.end(), trail.begin(), trail.end());
-                std::vector<double> flat;
-                for (V2 p : pts) flat.insert(flat.end(), {p.x, p.y});
-                size_t n = pts.size();
-                return owned(std::move(flat), {n, 2});
-            },
-            "path"_a, "margin"_a, "Where a robot can step aside from, or wait beside, the movers that meet `path`.");
+            "rows"_a, "(mover, time) of the first entry of timed rows into a moving envelope; mover -1: none.");
 }

@@ -119,7 +119,6 @@ class Movers {
            const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
            const std::vector<int32_t>& poly_owner, double grow, std::vector<DiscPart> discs);
 
-    int32_t count() const { return static_cast<int32_t>(movers_.size()); }
     bool empty() const { return pieces_.empty(); }
     const Mover& mover(int32_t i) const { return movers_[i]; }
     // Offset of mover i at time t (its time-0 placement before 0).
@@ -140,7 +139,6 @@ class Movers {
     };
     void standing(V2 p, double t_from, std::vector<Interval>& out) const;
 
-    size_t part_count() const { return polys_.size() + discs_.size(); }
 
   private:
     // Pieces whose swept box may overlap [lo, hi], in index order (a grid of the swept boxes;

@@ -110,10 +110,6 @@ class Movers:
         grown by `grow`, and discs (mover, x, y, r).
         """
 
-    @property
-    def count(self) -> int: ...
-    @property
-    def part_count(self) -> int: ...
     def standing(self, x: float, y: float, t_from: float) -> F64:
         """Open intervals (lo, hi, mover) when standing at (x, y) is forbidden."""
 
@@ -132,7 +128,6 @@ class Movers:
         first time, last time).
         """
 
-    def offset_at(self, i: int, t: float) -> tuple[float, float]: ...
     def tune_velocity(
         self, polyline: Points, speed: float, tol: float, seconds: float
     ) -> tuple[int, F64, F64, tuple[float, float], int, bool]:
@@ -144,9 +139,4 @@ class Movers:
     def timeline_conflict(self, rows: Points) -> tuple[int, float]:
         """
         (mover, time) of the first entry of timed rows into a moving envelope; mover -1: none.
-        """
-
-    def side_step_points(self, path: Points, margin: float) -> F64:
-        """
-        Where a robot can step aside from, or wait beside, the movers that meet `path`.
         """
