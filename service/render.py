@@ -49,7 +49,7 @@ import numpy as np
 import shapely
 
 from planner.envelopes import box_envelope
-from planner.model import Circle, Environment, Obstacle, Plan, Shape
+from planner.model import Circle, Environment, Obstacle, Plan, Shape, Workspace
 from schemas.convert import plan_from_document, to_environment
 from schemas.environment import PlanRequest
 from schemas.plan import ErrorDocument, PlanDocument
@@ -254,6 +254,14 @@ def _style(f: _Frame) -> str:
         ".lb{font:12px sans-serif;fill:#222;paint-order:stroke;stroke:#fff;stroke-width:3px}"
         ".lg{font:13px sans-serif;fill:#222}.lg .k{fill:#666}.err{font:bold 13px sans-serif;fill:#c01818}"
         "</style>"
+    )
+
+
+def _workspace_rect(f: _Frame, w: Workspace) -> str:
+    """The workspace's outline in frame ``f`` (one robot's picture or a fleet's)."""
+    return (
+        f'<rect class="ws" x="{f.n(w.min_x - f.ox)}" y="{f.n(w.min_y - f.oy)}" '
+        f'width="{f.n(w.max_x - w.min_x)}" height="{f.n(w.max_y - w.min_y)}"/>'
     )
 
 
@@ -501,11 +509,7 @@ def render_svg(
         f'<g id="world" transform="matrix({matrix})">',
     ]
     if env.workspace is not None:
-        w = env.workspace
-        parts.append(
-            f'<rect class="ws" x="{f.n(w.min_x - f.ox)}" y="{f.n(w.min_y - f.oy)}" '
-            f'width="{f.n(w.max_x - w.min_x)}" height="{f.n(w.max_y - w.min_y)}"/>'
-        )
+        parts.append(_workspace_rect(f, env.workspace))
     layers = _obstacles(f, env, kind, tl, highlight)
     moving_at = layers.index('</g><g class="moving">')
     below, above = _plan_layers(f, env, plan, tl) if plan is not None else ([], [])

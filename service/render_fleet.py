@@ -35,6 +35,7 @@ from .render import (
     _text,
     _Timeline,
     _translate,
+    _workspace_rect,
     error_text,
 )
 
@@ -228,11 +229,7 @@ def render_fleet_svg(
         f'<g id="world" transform="matrix({matrix})">',
     ]
     if fleet.workspace is not None:
-        w = fleet.workspace
-        parts.append(
-            f'<rect class="ws" x="{f.n(w.min_x - f.ox)}" y="{f.n(w.min_y - f.oy)}" '
-            f'width="{f.n(w.max_x - w.min_x)}" height="{f.n(w.max_y - w.min_y)}"/>'
-        )
+        parts.append(_workspace_rect(f, fleet.workspace))
     layers = _obstacles(f, env, "exact", tl, highlight)
     moving_at = layers.index('</g><g class="moving">')
     below, above = _robot_layers(f, fleet, plans, tl, highlight)
