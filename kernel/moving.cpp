@@ -401,12 +401,21 @@ void Movers::build_grid() {
 void Movers::candidates(V2 lo, V2 hi, std::vector<int32_t>& out) const {
     out.clear();
     const Grid& g = grid_;
+    bool one_cell = true;
     if (!g.items.empty()) {
         int i0 = g.cx(lo.x), i1 = g.cx(hi.x), j0 = g.cy(lo.y), j1 = g.cy(hi.y);
+        one_cell = i0 == i1 && j0 == j1;
         for (int j = j0; j <= j1; ++j)
             for (int i = i0; i <= i1; ++i) out.insert(out.end(), g.begin(i, j), g.end(i, j));
     }
     out.insert(out.end(), always_.begin(), always_.end());
+    // One cell lists each piece once, and after it the unbounded ones (never in a cell): sorted
+    // runs that need merging, not a sort. Several cells repeat pieces.
+    if (one_cell) {
+        if (!always_.empty())
+            std::inplace_merge(out.begin(), out.end() - static_cast<std::ptrdiff_t>(always_.size()), out.end());
+        return;
+    }
     std::sort(out.begin(), out.end());
     out.erase(std::unique(out.begin(), out.end()), out.end());
 }
@@ -452,6 +461,36 @@ bool Movers::window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double
     return true;
 }
 
+namespace {
+
+// Narrows [lo, hi] to where c0 + c1 tau lies in [a, b]; false when nothing is left.
+bool narrow(double c0, double c1, double a, double b, double& lo, double& hi) {
+    if (c1 == 0) return a <= c0 && c0 <= b;
+    double x = (a - c0) / c1, y = (b - c0) / c1;
+    lo = std::max(lo, std::min(x, y));
+    hi = std::min(hi, std::max(x, y));
+    return lo <= hi;
+}
+
+}  // namespace
+
+bool Movers::near_leg(const Mover& m, V2 a, V2 u, double length, V2 w, double& ta, double& tb, V2& off) const {
+    // The circle around the envelope's time-0 bounds, moving with the piece, against the leg's
+    // line: its distance across and its place along are linear in time, so the times it can
+    // touch the leg form one interval. Padded, so rounding never drops a contact.
+    V2 half = 0.5 * (m.hi - m.lo);
+    V2 q0 = 0.5 * (m.lo + m.hi) + off - a;  // the circle's centre at ta, from the leg's start
+    double pad = 1e-9 * (norm(q0) + norm(half) + length) + 1e-12;
+    double R = norm(half) + pad;
+    double lo = 0, hi = tb - ta;
+    if (!narrow(cross(u, q0), cross(u, w), -R, R, lo, hi)) return false;
+    if (!narrow(dot(u, q0), dot(u, w), -R, length + R, lo, hi)) return false;
+    if (w.x == 0 && w.y == 0) return true;  // still: the whole window or nothing
+    double t0 = ta;
+    ta = t0 + lo, tb = std::min(tb, t0 + hi), off = off + lo * w;
+    return ta <= tb;
+}
+
 LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     LegRegions out;
     V2 d = b - a;
@@ -461,6 +500,7 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
     const int64_t stride = static_cast<int64_t>(polys_.size() + discs_.size());
     for_each_window(box_lo, box_hi, t_from, [&](int32_t pi, const Piece& pc, double ta, double tb, V2 off) {
         const Mover& m = movers_[pc.mover];
+        if (!near_leg(m, a, u, length, pc.vel, ta, tb, off)) return;
         int64_t base = static_cast<int64_t>(pi) * stride;
         for (int32_t k : m.polys) polygon_regions(polys_[k], a, u, length, off, pc.vel, ta, tb, base + k, out);
         for (int32_t k : m.discs) {

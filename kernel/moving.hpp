@@ -160,6 +160,9 @@ class Movers {
 
     // Sub-interval [ta, tb] of piece k's time when its mover's bounds can overlap the box.
     bool window(const Piece& pc, V2 box_lo, V2 box_hi, double t_from, double& ta, double& tb, V2& off) const;
+    // Narrows the piece's window [ta, tb] (offset `off` at ta, velocity w) to the times mover m
+    // can touch the leg a + s u, 0 <= s <= length; false when it never does.
+    bool near_leg(const Mover& m, V2 a, V2 u, double length, V2 w, double& ta, double& tb, V2& off) const;
     void polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,
                          double tb, int64_t group, LegRegions& out) const;
     void disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 off, V2 w, double ta, double tb,
