@@ -2,6 +2,7 @@
 #include "safe_interval.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <queue>
 #include <tuple>
 #include <unordered_map>
@@ -15,6 +16,10 @@ namespace {
 // per side-step point at every expansion).
 constexpr size_t kExtraNeighbours = 12;
 constexpr size_t kTrailNeighbours = 4;
+// Side-step points closer than this fraction of the safety distance to one already in the graph
+// are not added (see Graph): on the shared and generated scenes this drops up to half of them
+// with the same arrivals, and the nearest neighbours offered are no longer crowded by copies.
+constexpr double kMergeFraction = 0.05;
 
 uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
 
@@ -25,11 +30,30 @@ class Graph {
         pts_ = {in.start, in.goal};
         pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
         n_static_ = standing.p.size();
-        for (V2 q : in.extra)
-            if (map.point_free(q, scratch_)) pts_.push_back(q);
+        // Side-step and trail points come from the corners of movers' bounds at many instants,
+        // so many nearly coincide; a point closer than `merge` to one already kept would add a
+        // vertex (and a chain per neighbour) for waiting at practically the same place.
+        const double merge = std::max(10 * in.tol, kMergeFraction * map.safety());
+        std::unordered_map<uint64_t, std::vector<int32_t>> cells;
+        auto add = [&](V2 q) {
+            double fx = std::floor(q.x / merge), fy = std::floor(q.y / merge);
+            if (!(std::fabs(fx) < 1e9 && std::fabs(fy) < 1e9)) return;
+            int64_t cx = static_cast<int64_t>(fx), cy = static_cast<int64_t>(fy);
+            auto cell = [](int64_t x, int64_t y) { return (static_cast<uint64_t>(x) << 32) ^ static_cast<uint32_t>(y); };
+            for (int64_t dx = -1; dx <= 1; ++dx)
+                for (int64_t dy = -1; dy <= 1; ++dy) {
+                    auto hit = cells.find(cell(cx + dx, cy + dy));
+                    if (hit == cells.end()) continue;
+                    for (int32_t v : hit->second)
+                        if (norm(pts_[v] - q) < merge) return;
+                }
+            if (!map.point_free(q, scratch_)) return;
+            cells[cell(cx, cy)].push_back(static_cast<int32_t>(pts_.size()));
+            pts_.push_back(q);
+        };
+        for (V2 q : in.extra) add(q);
         n_extra_ = pts_.size() - 2 - n_static_;
-        for (V2 q : in.trail)
-            if (map.point_free(q, scratch_)) pts_.push_back(q);
+        for (V2 q : in.trail) add(q);
         size_t n = pts_.size();
         nbrs_.resize(n);
         done_.assign(n, 0);
@@ -71,12 +95,21 @@ class Graph {
 
     // The `count` vertices of [from, to) nearest to vertex i (i aside), appended to `out`.
     void nearest(int32_t i, size_t from, size_t to, size_t count, std::vector<int32_t>& out) const {
-        std::vector<std::pair<double, int32_t>> near;
-        for (size_t v = from; v < to; ++v)
-            if (static_cast<int32_t>(v) != i) near.push_back({norm(pts_[v] - pts_[i]), static_cast<int32_t>(v)});
-        size_t keep = std::min(near.size(), count);
-        std::partial_sort(near.begin(), near.begin() + keep, near.end());
-        for (size_t k = 0; k < keep; ++k) out.push_back(near[k].second);
+        // Insertion into a short sorted list: count is a dozen, the range a few thousand.
+        std::pair<double, int32_t> best[kExtraNeighbours > kTrailNeighbours ? kExtraNeighbours : kTrailNeighbours];
+        count = std::min(count, sizeof(best) / sizeof(best[0]));
+        size_t kept = 0;
+        V2 p = pts_[i];
+        for (size_t v = from; v < to; ++v) {
+            if (static_cast<int32_t>(v) == i) continue;
+            V2 d = pts_[v] - p;
+            std::pair<double, int32_t> x{dot(d, d), static_cast<int32_t>(v)};
+            if (kept == count && !(x < best[kept - 1])) continue;
+            size_t k = kept < count ? kept++ : kept - 1;
+            for (; k > 0 && x < best[k - 1]; --k) best[k] = best[k - 1];
+            best[k] = x;
+        }
+        for (size_t k = 0; k < kept; ++k) out.push_back(best[k].second);
     }
 
     // Is the segment from vertex i to vertex j free of the static obstacles?

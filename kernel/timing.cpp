@@ -12,19 +12,22 @@ std::vector<Window> merge_windows(std::vector<Window> w) {
     std::sort(w.begin(), w.end(), [](const Window& a, const Window& b) {
         return std::tie(a.lo, a.hi, a.mover) < std::tie(b.lo, b.hi, b.mover);
     });
-    std::vector<Window> out;
+    // Compacted in place: the union is never longer than its parts.
+    size_t kept = 0;
     for (const Window& x : w) {
-        if (!out.empty() && x.lo < out.back().hi) {
-            if (x.hi > out.back().hi) out.back().hi = x.hi, out.back().mover = x.mover;
+        if (kept > 0 && x.lo < w[kept - 1].hi) {
+            if (x.hi > w[kept - 1].hi) w[kept - 1].hi = x.hi, w[kept - 1].mover = x.mover;
         } else {
-            out.push_back(x);
+            w[kept++] = x;
         }
     }
-    return out;
+    w.resize(kept);
+    return w;
 }
 
 std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from) {
     std::vector<SafeInterval> out;
+    out.reserve(forbidden.size() + 1);
     double t = t_from;
     int32_t blame = -1;
     for (const Window& x : merge_windows(std::move(forbidden))) {
@@ -81,6 +84,7 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
             ch.s.push_back(s_base + s0);
             ch.vertex.push_back(j == 0);
             std::vector<Window> hop;
+            hop.reserve(leg.regions.size());
             for (const Region& r : leg.regions) {
                 double lo, hi;
                 if (leg.departures(r, s0, s1, speed, lo, hi)) hop.push_back({lo, hi, r.mover});
