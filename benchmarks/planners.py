@@ -166,7 +166,7 @@ def measure(
     row.length = polyline_length(path)
     if direction:
         try:
-            from planner.direction import plan_direction
+            from planner.paper.waiting import plan_direction
         except ImportError:
             row.note = "direction n/a"
         else:

@@ -186,7 +186,7 @@ def prepare(
     origin = frame_origin(env)
     env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
-        from .direction import prepare_direction
+        from .paper.direction import prepare_direction
 
         return Prepared(algorithm, envelope, prepare_direction(env), origin, shapes)
     from .visibility import prepare as prepare_visibility
@@ -261,7 +261,8 @@ def plan(
     local = to_local(_as_planned(env, algorithm), origin)
     try:
         if algorithm == "direction":
-            from .direction import BoxMap, plan_direction
+            from .paper.direction import BoxMap
+            from .paper.waiting import plan_direction
 
             assert static_map is None or isinstance(static_map, BoxMap)
             result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)

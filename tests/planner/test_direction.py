@@ -10,7 +10,7 @@ import pytest
 
 import planner
 from planner import Environment, Obstacle, Robot, rectangle
-from planner.direction import pass_through_edges, vertex_signs
+from planner.paper.direction import pass_through_edges, vertex_signs
 from planner.verify import assert_valid
 
 SAFETY = 0.5

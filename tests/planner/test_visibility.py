@@ -85,7 +85,7 @@ def test_static_scenarios_give_verified_plans_no_longer_than_the_papers(name: st
     assert ours.lower_bound == pytest.approx(ours.length / env.robot.speed)
     assert ours.duration == pytest.approx(ours.length / env.robot.speed)
     assert {"vertices", "expansions", "visibility_checks"} <= set(ours.stats)
-    from planner.direction import plan_direction  # written alongside
+    from planner.paper.waiting import plan_direction  # written alongside
 
     paper = plan_direction(env, envelope="box", budget=Budget(30.0))
     assert ours.length <= paper.length + 1e-6

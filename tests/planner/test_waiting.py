@@ -9,8 +9,8 @@ import pytest
 import planner
 from planner import Circle, Environment, Obstacle, Robot, Trajectory, rectangle
 from planner.geometry import as_points
+from planner.paper.waiting import moving_boxes, relevant_wait
 from planner.verify import assert_valid
-from planner.waiting import moving_boxes, relevant_wait
 
 ROBOT = Robot(radius=0.3, clearance=0.2, speed=1.0)  # safety 0.5
 

@@ -16,7 +16,8 @@ For each leg of the static path, from the current point ``S`` towards the leg's 
 9–10. the robot waits at ``P`` and goes on; ``P`` is the last manoeuvred point and the new start.
 
 Several moving obstacles are taken in turn, nearest meeting first (Figure 7); static obstacles are
-negotiated first by the direction concept and the waiting concept runs along that path (Figure 8).
+negotiated first by the direction concept and the waiting concept runs along that path (Figure 8):
+:func:`plan_direction`, the paper's planner as :func:`planner.plan` calls it.
 
 Departures from the paper, where its one-instant check would miss a collision (an obstacle that
 touches the path before or after that instant, one that moves along the path, one that stops on
@@ -41,17 +42,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .budget import Budget
-from .direction import BoxMap, alternatives_of, negotiate, prepare_boxes
-from .envelopes import box_envelope
-from .errors import NoPath
-from .geometry import Array, convex_hull, tolerance
-from .model import Environment, Obstacle, Plan, Wait
-from .motion import Trajectory
-from .movers import moving_envelopes
-from .timing import timed_waypoints, timeline_conflict, tune_velocity
+from ..budget import Budget
+from ..envelopes import box_envelope
+from ..errors import InvalidEnvironment, NoPath
+from ..geometry import Array, convex_hull, tolerance
+from ..model import Environment, Obstacle, Plan, Wait
+from ..motion import Trajectory
+from ..movers import moving_envelopes
+from ..timing import timed_waypoints, timeline_conflict, tune_velocity
+from .direction import BoxMap, alternatives_of, negotiate, prepare_boxes, prepare_direction
 
-__all__ = ["paper_timeline", "plan_partially_dynamic", "relevant_wait"]
+__all__ = ["paper_timeline", "plan_direction", "plan_partially_dynamic", "relevant_wait"]
 
 MAX_REPAIRS = 8
 """Detours and side-steps tried before giving up (see module docstring)."""
@@ -249,6 +250,26 @@ def _evade_points(p: Array, mv: MovingBox, m: BoxMap, env: Environment) -> list[
             if inside and not m.strictly_inside(e) and len(m.interfering(p, e)[0]) == 0:
                 out.append(e)
     return out
+
+
+def plan_direction(
+    env: Environment, *, envelope: str = "box", budget: Budget, static_map: BoxMap | None = None
+) -> Plan:
+    """Plan with the paper's direction concept (static) and waiting time concept (moving).
+
+    ``static_map`` is ``prepare_direction(env)``, computed here when not given.
+
+    Raises
+    ------
+    InvalidEnvironment
+        ``envelope`` is not ``"box"`` (the paper encloses every obstacle in a rectangle).
+    NoPath, BudgetExceeded
+    """
+    if envelope != "box":
+        raise InvalidEnvironment(
+            "the direction planner works on the paper's box envelopes only", field="planner.envelope"
+        )
+    return plan_partially_dynamic(env, budget, static_map or prepare_direction(env))
 
 
 def plan_partially_dynamic(env: Environment, budget: Budget, static_map: BoxMap) -> Plan:

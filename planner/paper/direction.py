@@ -38,11 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from .budget import Budget
-from .envelopes import box_envelope
-from .errors import InvalidEnvironment
-from .geometry import Array, as_points, ensure_ccw, orientation, polyline_length, tolerance
-from .model import Alternative, Environment, Obstacle, Plan, Workspace
+from ..budget import Budget
+from ..envelopes import box_envelope
+from ..geometry import Array, as_points, ensure_ccw, orientation, polyline_length, tolerance
+from ..model import Alternative, Environment, Obstacle, Workspace
 
 __all__ = [
     "BoxMap",
@@ -51,7 +50,6 @@ __all__ = [
     "pass_through_edges",
     "negotiate",
     "prepare_direction",
-    "plan_direction",
 ]
 
 MAX_ALTERNATIVES = 4
@@ -293,28 +291,6 @@ def negotiate(
 def prepare_direction(env: Environment) -> BoxMap:
     """The box map of ``env``'s static obstacles, reusable by queries with the same static part."""
     return prepare_boxes(env.static_obstacles, env.robot.safety, env.workspace, tolerance(env.extent))
-
-
-def plan_direction(
-    env: Environment, *, envelope: str = "box", budget: Budget, static_map: BoxMap | None = None
-) -> Plan:
-    """Plan with the paper's direction concept (static) and waiting time concept (moving).
-
-    ``static_map`` is ``prepare_direction(env)``, computed here when not given.
-
-    Raises
-    ------
-    InvalidEnvironment
-        ``envelope`` is not ``"box"`` (the paper encloses every obstacle in a rectangle).
-    NoPath, BudgetExceeded
-    """
-    if envelope != "box":
-        raise InvalidEnvironment(
-            "the direction planner works on the paper's box envelopes only", field="planner.envelope"
-        )
-    from .waiting import plan_partially_dynamic
-
-    return plan_partially_dynamic(env, budget, static_map or prepare_direction(env))
 
 
 def alternatives_of(paths: Sequence[Array]) -> tuple[Alternative, ...]:
