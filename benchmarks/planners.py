@@ -6,7 +6,7 @@ convex and concave polygons in a square sized for the count, start and goal in o
 kept free):
 
 - ``vertices``: the circles the kernel's search may wrap (convex corners and circle obstacles);
-- ``prepare``: median time of :func:`planner.visibility.prepare` (exact geometry, in the kernel);
+- ``prepare``: median time of :func:`planner.shortest.visibility.prepare` (exact geometry, in the kernel);
 - ``first``: median time of the first query on a freshly prepared map, so ``prepare + first`` is
   what a single request costs;
 - ``repeated``: median time of the same query again on the same map (the map keeps no caches, so
@@ -53,7 +53,7 @@ from planner import (
 )
 from planner.geometry import polyline_length
 from planner.model import Shape
-from planner.visibility import StaticMap, prepare, shortest_path
+from planner.shortest.visibility import StaticMap, prepare, shortest_path
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ROBOT = Robot(0.2, 0.1, 0.6)

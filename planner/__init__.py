@@ -136,7 +136,7 @@ def _as_planned(env: Environment, algorithm: str) -> Environment:
     if robot.safety == 0.0 or robot.safety >= TOUCH_TOL:
         return env
     if algorithm == "visibility":
-        from . import visibility
+        from .shortest import visibility
 
         if not getattr(visibility, "POINT_ROBOTS", False):
             return env
@@ -189,7 +189,7 @@ def prepare(
         from .paper.direction import prepare_direction
 
         return Prepared(algorithm, envelope, prepare_direction(env), origin, shapes)
-    from .visibility import prepare as prepare_visibility
+    from .shortest.visibility import prepare as prepare_visibility
 
     static_map = prepare_visibility(
         env.static_obstacles,
@@ -267,7 +267,7 @@ def plan(
             assert static_map is None or isinstance(static_map, BoxMap)
             result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)
         else:
-            from .visibility import StaticMap, plan_visibility
+            from .shortest.visibility import StaticMap, plan_visibility
 
             assert static_map is None or isinstance(static_map, StaticMap)
             result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)

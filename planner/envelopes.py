@@ -291,7 +291,7 @@ def envelope_polygons(
         Static shapes (time-0 placement).
     safety:
         Offset distance in metres (``radius + clearance``; a planner may pass it less a tolerance
-        so that envelopes which exactly touch stay apart, see :func:`planner.visibility.prepare`).
+        so that envelopes which exactly touch stay apart, see :func:`planner.shortest.visibility.prepare`).
     kind:
         ``"exact"`` or ``"box"``.
     tol:

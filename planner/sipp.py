@@ -12,7 +12,7 @@ compiled kernel (``kernel/timing.hpp``, ``kernel/safe_interval.hpp``):
    ``|p - goal| / speed`` returns the earliest arrival over the graph.
 
 The graph is start, goal and the static map's standing points (each wrapped circle circumscribed
-in steps of :data:`planner.visibility.STANDING_STEP`), joined by free segments tangent at both
+in steps of :data:`planner.shortest.visibility.STANDING_STEP`), joined by free segments tangent at both
 ends, plus — so that the search can go round an obstacle that parks on the path, or step aside from
 one that drives along it — the corners of the bounds of each moving obstacle that meets the static
 path, at the instants it meets it, at its knots and at rest; each expansion is offered the nearest
@@ -70,7 +70,7 @@ def safe_interval_search(
     ``path`` is the static shortest path (its regions place the side-step points). States whose
     optimistic arrival (arrival plus straight-line time to the goal) is not below ``upper`` — the
     arrival of a plan already in hand — are pruned. ``movers`` must be in the map's frame
-    (:meth:`planner.visibility.StaticMap.movers`).
+    (:meth:`planner.shortest.visibility.StaticMap.movers`).
 
     Raises
     ------
@@ -82,7 +82,7 @@ def safe_interval_search(
     BudgetExceeded
         The time budget ran out.
     """
-    from .visibility import StaticMap
+    from .shortest.visibility import StaticMap
 
     assert isinstance(static_map, StaticMap)
     return static_map.timed_search(
@@ -110,7 +110,7 @@ def plan_timed(
 
     ``path`` is the static shortest path from start to goal on ``static_map``.
     """
-    from .visibility import StaticMap
+    from .shortest.visibility import StaticMap
 
     assert isinstance(static_map, StaticMap)
     tol = tolerance(env.extent)

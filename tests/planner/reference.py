@@ -1,6 +1,6 @@
 """Brute-force reference for static shortest paths: all-pairs visibility + Dijkstra.
 
-Independent of :mod:`planner.visibility` except for the envelope rings it is given: every vertex of
+Independent of :mod:`planner.shortest.visibility` except for the envelope rings it is given: every vertex of
 every ring (convex or not) is a graph node, every pair is an edge when GEOS says the segment does
 not meet the union's interior, and Dijkstra runs on the complete graph. Slow (O(n^2) GEOS calls):
 small scenes only.

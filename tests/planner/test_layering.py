@@ -6,6 +6,12 @@ from tests.layering import imported_packages
 
 
 def test_importing_planner_pulls_in_neither_pydantic_fastapi_nor_zenoh() -> None:
-    modules = ["planner", "planner.verify", "planner.visibility", "planner.paper.waiting", "planner.sipp"]
+    modules = [
+        "planner",
+        "planner.verify",
+        "planner.shortest.visibility",
+        "planner.paper.waiting",
+        "planner.sipp",
+    ]
     forbidden = ["pydantic", "fastapi", "starlette", "zenoh", "schemas", "service", "uvicorn"]
     assert imported_packages(modules, forbidden) == set()

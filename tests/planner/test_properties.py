@@ -31,7 +31,7 @@ def static_reference_length(env: planner.Environment, algorithm: str) -> float:
     import shapely
 
     from planner.envelopes import envelope_geometry
-    from planner.visibility import _scene_tolerance
+    from planner.shortest.visibility import _scene_tolerance
 
     envelope = planner.DEFAULT_ENVELOPE[algorithm]
     shapes = [o.shape for o in env.static_obstacles]

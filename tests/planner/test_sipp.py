@@ -2,7 +2,7 @@
 refinement step inside :func:`planner.plan`.
 
 Inputs are built with public functions only: :func:`planner.prepare` for the static map,
-:meth:`planner.visibility.StaticMap.movers` for the movers (in the map's frame). Every timed path
+:meth:`planner.shortest.visibility.StaticMap.movers` for the movers (in the map's frame). Every timed path
 it returns goes through the independent verifier.
 """
 

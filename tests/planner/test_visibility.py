@@ -28,8 +28,15 @@ from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
 from planner.envelopes import envelope_geometry
 from planner.geometry import polyline_length
 from planner.model import Shape
+from planner.shortest.visibility import (
+    PATH_LENGTH_BOUND,
+    StaticMap,
+    path_plan,
+    plan_visibility,
+    prepare,
+    shortest_path,
+)
 from planner.verify import assert_valid
-from planner.visibility import PATH_LENGTH_BOUND, path_plan, plan_visibility, prepare, shortest_path
 from tests.planner.reference import reference_length
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
@@ -48,7 +55,7 @@ def _verify(env: Environment, plan: planner.Plan) -> None:
     assert report.ok, [v.message for v in report.violations]
 
 
-def _reference(env: Environment, m: planner.visibility.StaticMap) -> float:
+def _reference(env: Environment, m: StaticMap) -> float:
     """The brute-force shortest path around the envelopes as GEOS builds them (arcs circumscribed
     in 0.1 rad steps: at most ``POLYGON_BOUND`` longer than the true shortest path), through every
     ring vertex. Independent of the kernel: it shares no code with it."""
@@ -69,7 +76,7 @@ def _matches_reference(ours: float, ref: float) -> bool:
     return ref / (1 + POLYGON_BOUND) - 1e-9 <= ours <= ref * (1 + PATH_LENGTH_BOUND) + 1e-9
 
 
-def _length(m: planner.visibility.StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
+def _length(m: StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
     return polyline_length(shortest_path(m, a, b)[0])
 
 

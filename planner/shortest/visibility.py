@@ -53,14 +53,14 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernel
-from .budget import Budget, seconds_left, timed_out
-from .envelopes import ENVELOPE_KINDS, box_envelope
-from .errors import InvalidEnvironment, NoPath, SearchCapReached
-from .geometry import TOUCH_TOL, Array, as_points, tolerance
-from .model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
-from .movers import MovingSet, movers_of
-from .timing import waits_of
+from .. import _kernel
+from ..budget import Budget, seconds_left, timed_out
+from ..envelopes import ENVELOPE_KINDS, box_envelope
+from ..errors import InvalidEnvironment, NoPath, SearchCapReached
+from ..geometry import TOUCH_TOL, Array, as_points, tolerance
+from ..model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
+from ..movers import MovingSet, movers_of
+from ..timing import waits_of
 
 __all__ = [
     "ARC_STEP",
@@ -503,7 +503,7 @@ def plan_visibility(
         )
     path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
     if env.moving_obstacles:
-        from .sipp import plan_timed
+        from ..sipp import plan_timed
 
         budget = budget or Budget(None)
         return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)
