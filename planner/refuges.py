@@ -1,7 +1,7 @@
 """Refuges: places beside a robot's way where it can stand aside while another robot passes.
 
 The single-robot planner bends only at the static map's vertices and at the stopping and waiting
-places it derives from the moving obstacles' envelopes (:mod:`planner.sipp`). Where none of them
+places it derives from the moving obstacles' envelopes (:mod:`planner.timing.sipp`). Where none of them
 lets a robot stand aside — say in a passing bay whose corners are too close to the corridor, and
 no waiting place reaches inside — the fleet planner (:mod:`planner.fleet`) routes the robot through
 a refuge: first to the refuge, then on to its goal, waiting there as long as it must.

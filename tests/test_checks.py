@@ -25,8 +25,8 @@ def test_ruff_finds_nothing() -> None:
 
 
 def test_mypy_strict_finds_nothing() -> None:
-    """``mypy`` with the project's configuration: ``--strict`` over planner/, schemas/ and service/
-    (the modules of the timing layer under rewrite excepted, see ``[tool.mypy]``)."""
+    """``mypy`` with the project's configuration (``[tool.mypy]``): ``--strict`` over planner/,
+    schemas/ and service/."""
     mypy = shutil.which("mypy", path=str(Path(sys.executable).parent)) or shutil.which("mypy")
     if mypy is None:
         pytest.skip("mypy is not installed (it comes with the test extra)")

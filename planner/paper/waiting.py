@@ -24,8 +24,8 @@ touches the path before or after that instant, one that moves along the path, on
 it) — the plan must still be valid:
 
 - The timed plan is checked exactly against every moving envelope over continuous time
-  (:func:`planner.timing.timeline_conflict`). If the paper's timing collides, the exact
-  stop-and-go timing on the same path (:func:`planner.timing.tune_velocity`, which waits longer or
+  (:func:`planner.timing.velocity.timeline_conflict`). If the paper's timing collides, the exact
+  stop-and-go timing on the same path (:func:`planner.timing.velocity.tune_velocity`, which waits longer or
   elsewhere along the path) is used instead; the paper's computed waits are then not kept.
 - If no timing along the path works and the blocking obstacle **parks** on it, the obstacle at its
   final position joins the static obstacles and the direction concept detours around it.
@@ -48,8 +48,8 @@ from ..errors import InvalidEnvironment, NoPath
 from ..geometry import Array, convex_hull, tolerance
 from ..model import Environment, Obstacle, Plan, Wait
 from ..motion import Trajectory
-from ..movers import moving_envelopes
-from ..timing import timed_waypoints, timeline_conflict, tune_velocity
+from ..timing.movers import moving_envelopes
+from ..timing.velocity import timed_waypoints, timeline_conflict, tune_velocity
 from .direction import BoxMap, alternatives_of, negotiate, prepare_boxes, prepare_direction
 
 __all__ = ["paper_timeline", "plan_direction", "plan_partially_dynamic", "relevant_wait"]

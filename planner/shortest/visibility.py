@@ -59,8 +59,8 @@ from ..envelopes import ENVELOPE_KINDS, box_envelope
 from ..errors import InvalidEnvironment, NoPath, SearchCapReached
 from ..geometry import TOUCH_TOL, Array, as_points, tolerance
 from ..model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
-from ..movers import MovingSet, movers_of
-from ..timing import waits_of
+from ..timing.movers import MovingSet, movers_of
+from ..timing.velocity import waits_of
 
 __all__ = [
     "ARC_STEP",
@@ -258,7 +258,7 @@ class StaticMap:
         max_expansions: int,
         budget: Budget | None,
     ) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
-        """The kernel's safe-interval search from ``start`` to ``goal`` (:mod:`planner.sipp`).
+        """The kernel's safe-interval search from ``start`` to ``goal`` (:mod:`planner.timing.sipp`).
 
         ``movers`` from :meth:`movers`; ``path`` the static shortest path (in the caller's frame)
         whose regions place the side-step points.
@@ -490,7 +490,7 @@ def plan_visibility(
 
     A static environment's plan drives the shortest path at robot speed without waits
     (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
-    :func:`planner.sipp.plan_timed`. ``static_map`` is ``prepare(...)`` of ``env``'s static
+    :func:`planner.timing.sipp.plan_timed`. ``static_map`` is ``prepare(...)`` of ``env``'s static
     obstacles, reused across queries.
 
     Raises
@@ -503,7 +503,7 @@ def plan_visibility(
         )
     path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
     if env.moving_obstacles:
-        from ..sipp import plan_timed
+        from ..timing.sipp import plan_timed
 
         budget = budget or Budget(None)
         return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)

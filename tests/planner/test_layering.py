@@ -11,7 +11,7 @@ def test_importing_planner_pulls_in_neither_pydantic_fastapi_nor_zenoh() -> None
         "planner.verify",
         "planner.shortest.visibility",
         "planner.paper.waiting",
-        "planner.sipp",
+        "planner.timing.sipp",
     ]
     forbidden = ["pydantic", "fastapi", "starlette", "zenoh", "schemas", "service", "uvicorn"]
     assert imported_packages(modules, forbidden) == set()

@@ -1,4 +1,4 @@
-"""The safe-interval search on its own (:func:`planner.sipp.safe_interval_search`), not only as the
+"""The safe-interval search on its own (:func:`planner.timing.sipp.safe_interval_search`), not only as the
 refinement step inside :func:`planner.plan`.
 
 Inputs are built with public functions only: :func:`planner.prepare` for the static map,
@@ -16,9 +16,9 @@ import pytest
 
 import planner
 from planner.geometry import tolerance
-from planner.movers import moving_envelopes
-from planner.sipp import MAX_EXPANSIONS, safe_interval_search
-from planner.timing import tune_velocity
+from planner.timing.movers import moving_envelopes
+from planner.timing.sipp import MAX_EXPANSIONS, safe_interval_search
+from planner.timing.velocity import tune_velocity
 from planner.verify import verify
 from tests.scenarios import load_environment
 
@@ -28,7 +28,7 @@ ENVELOPE = "exact"
 def search(
     env: planner.Environment, *, budget: planner.Budget | None = None, upper: float = np.inf
 ) -> tuple[np.ndarray, tuple[planner.Wait, ...], dict[str, int]]:
-    """The search as :func:`planner.sipp.plan_timed` calls it, side-step points included."""
+    """The search as :func:`planner.timing.sipp.plan_timed` calls it, side-step points included."""
     static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
     movers = static_map.movers(env.moving_obstacles, ENVELOPE)
     return safe_interval_search(

@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from planner import Circle, Environment, Obstacle, Polygon, Robot, Trajectory, rectangle
 from planner.geometry import as_points, point_segment_distance
 from planner.model import Shape
-from planner.movers import moving_envelopes
-from planner.timing import safe_intervals, standing_intervals, tune_velocity
+from planner.timing.movers import moving_envelopes
+from planner.timing.velocity import safe_intervals, standing_intervals, tune_velocity
 
 coord = st.floats(-4, 4, allow_nan=False)
 
@@ -204,12 +204,12 @@ def _parked_for_good() -> Environment:
 
 def test_a_capped_safe_interval_search_says_it_gave_up_not_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
     import planner
-    import planner.sipp
+    import planner.timing.sipp
     from planner.verify import assert_valid
 
     env = _parked_for_good()
     assert_valid(env, planner.plan(env, time_budget=None))  # reachable
-    monkeypatch.setattr(planner.sipp, "MAX_EXPANSIONS", 0)
+    monkeypatch.setattr(planner.timing.sipp, "MAX_EXPANSIONS", 0)
     with pytest.raises(planner.SearchCapReached) as err:
         planner.plan(env, time_budget=None)
     assert err.value.code == "timeout"

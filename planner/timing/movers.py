@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _kernel
-from .envelopes import box_envelope
-from .geometry import Array
-from .model import Circle, Environment, Obstacle, Polygon
+from .. import _kernel
+from ..envelopes import box_envelope
+from ..geometry import Array
+from ..model import Circle, Environment, Obstacle, Polygon
 
 __all__ = ["MovingSet", "moving_envelopes"]
 

@@ -23,11 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _kernel
-from .budget import Budget, seconds_left, timed_out
-from .errors import NoPath
-from .geometry import Array
-from .model import Wait
+from .. import _kernel
+from ..budget import Budget, seconds_left, timed_out
+from ..errors import NoPath
+from ..geometry import Array
+from ..model import Wait
 from .movers import MovingSet
 
 __all__ = [

@@ -3,7 +3,7 @@
 Two layers, both exact in continuous time for obstacles translating piecewise-linearly, both in the
 compiled kernel (``kernel/timing.hpp``, ``kernel/safe_interval.hpp``):
 
-1. **Velocity tuning** (:func:`planner.timing.tune_velocity`) of the static shortest path: the
+1. **Velocity tuning** (:func:`planner.timing.velocity.tune_velocity`) of the static shortest path: the
    earliest stop-and-go timing along it.
 2. **Safe-interval path planning** (SIPP, Phillips & Likhachev 2011) over the visibility graph:
    states are (vertex, safe interval); an edge is driven at full speed with optional stops at its
@@ -38,12 +38,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .budget import Budget
-from .errors import BudgetExceeded, NoPath, SearchCapReached
-from .geometry import Array, polyline_length, tolerance
-from .model import Environment, Plan, Wait
+from ..budget import Budget
+from ..errors import BudgetExceeded, NoPath, SearchCapReached
+from ..geometry import Array, polyline_length, tolerance
+from ..model import Environment, Plan, Wait
 from .movers import MovingSet
-from .timing import tune_velocity
+from .velocity import tune_velocity
 
 __all__ = ["MAX_EXPANSIONS", "plan_timed", "safe_interval_search"]
 
@@ -82,7 +82,7 @@ def safe_interval_search(
     BudgetExceeded
         The time budget ran out.
     """
-    from .shortest.visibility import StaticMap
+    from ..shortest.visibility import StaticMap
 
     assert isinstance(static_map, StaticMap)
     return static_map.timed_search(
@@ -110,7 +110,7 @@ def plan_timed(
 
     ``path`` is the static shortest path from start to goal on ``static_map``.
     """
-    from .shortest.visibility import StaticMap
+    from ..shortest.visibility import StaticMap
 
     assert isinstance(static_map, StaticMap)
     tol = tolerance(env.extent)
