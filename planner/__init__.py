@@ -267,7 +267,8 @@ def plan(
             assert static_map is None or isinstance(static_map, BoxMap)
             result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)
         else:
-            from .shortest.visibility import StaticMap, plan_visibility
+            from .shortest.visibility import StaticMap
+            from .timing.sipp import plan_visibility
 
             assert static_map is None or isinstance(static_map, StaticMap)
             result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)

@@ -6,6 +6,7 @@ immutable :class:`~planner.shortest.visibility.StaticMap` of the static obstacle
 :func:`~planner.shortest.visibility.shortest_path` answers (start, goal) queries on it, from many
 threads at once.
 
-A family of its own because the static map outlives a query: built once, it is what the timing
-layer searches over when obstacles move, what a cache of prepared maps keeps, what a fleet shares.
+A family of its own because the static map outlives a query and knows nothing of time: built once,
+it is what the timing layer (:mod:`planner.timing`, which imports it, never the other way round)
+searches over when obstacles move, what a cache of prepared maps keeps, what a fleet shares.
 """

@@ -56,19 +56,17 @@ import numpy as np
 from .. import _kernel
 from ..budget import Budget, seconds_left, timed_out
 from ..envelopes import ENVELOPE_KINDS, box_envelope
-from ..errors import InvalidEnvironment, NoPath, SearchCapReached
+from ..errors import InvalidEnvironment, NoPath
 from ..geometry import TOUCH_TOL, Array, as_points, tolerance
-from ..model import Circle, Environment, Obstacle, Plan, Robot, Shape, Wait, Workspace
-from ..timing.movers import MovingSet, movers_of
-from ..timing.velocity import waits_of
+from ..model import Circle, Obstacle, Plan, Robot, Shape, Wait, Workspace
 
 __all__ = [
     "ARC_STEP",
     "PATH_LENGTH_BOUND",
     "StaticMap",
     "prepare",
+    "scene_tolerance",
     "shortest_path",
-    "plan_visibility",
     "path_plan",
 ]
 
@@ -90,7 +88,9 @@ circle (the arcs are circumscribed in steps of this: a few points a corner)."""
 class StaticMap:
     """The prepared static obstacles: the kernel's map and what the timing layer asks of it.
 
-    Immutable; safe to share between threads. Build it with :func:`prepare`.
+    Immutable; safe to share between threads. Build it with :func:`prepare`. The timing layer
+    (:mod:`planner.timing.sipp`) searches over it through :attr:`kernel`, :attr:`origin` and
+    :meth:`standing_points`; this module knows nothing of moving obstacles.
 
     Attributes
     ----------
@@ -105,13 +105,17 @@ class StaticMap:
     vertices:
         ``(n, 2)`` standing points for the timing layer: each circle's arc circumscribed in steps
         of :data:`STANDING_STEP` (its corner itself for a point robot), where free.
+    origin:
+        The map's frame: the kernel's coordinates are the caller's less ``origin``.
+    kernel:
+        The compiled map (``planner._kernel.StaticMap``), in the map's frame.
     """
 
     __slots__ = ("envelope", "safety", "tol", "workspace", "_kernel", "_origin", "_standing", "_lock")
 
     def __init__(
         self,
-        kernel: Any,
+        kernel: _kernel.StaticMap,
         *,
         envelope: str,
         safety: float,
@@ -120,7 +124,7 @@ class StaticMap:
         workspace: Workspace | None,
     ) -> None:
         self._kernel = kernel
-        self._origin = origin
+        self._origin = _frozen(origin)
         self.envelope = envelope
         self.safety = safety
         self.tol = tol
@@ -131,9 +135,21 @@ class StaticMap:
     @property
     def vertices(self) -> Array:
         """``(n, 2)`` standing points for the timing layer (see the class docstring)."""
-        return self._standing_points()[0]
+        return self.standing_points()[0]
 
-    def _standing_points(self) -> tuple[Array, Array, Array]:
+    @property
+    def origin(self) -> Array:
+        """The map's frame: the point of the caller's frame that is the kernel's ``(0, 0)``."""
+        return self._origin
+
+    @property
+    def kernel(self) -> _kernel.StaticMap:
+        """The compiled map, in the map's frame (:meth:`to_map`), for the kernel's timing calls."""
+        return self._kernel
+
+    def standing_points(self) -> tuple[Array, Array, Array]:
+        """The standing points :attr:`vertices` (caller's frame) and, at each, the directions
+        ``(n, 2)`` of the circumscribing polyline's incoming and outgoing sides; read-only."""
         # Only the timing layer needs them: computed on first use, once (under a lock; the value
         # never changes afterwards, so readers need none).
         got = self._standing
@@ -221,11 +237,7 @@ class StaticMap:
         thr = min(self._threshold(pa[0]), self._threshold(pb[0]))
         return bool(self._kernel.segments_free(pa - self._origin, pb - self._origin, thr)[0])
 
-    # --- the timing layer's view -----------------------------------------------------------
-
-    def movers(self, obstacles: Sequence[Obstacle], envelope: str) -> MovingSet:
-        """The moving ``obstacles`` as kernel movers in the map's frame, for envelope ``envelope``."""
-        return movers_of(obstacles, self.safety, envelope, origin=self._origin)
+    # --- the map's frame ------------------------------------------------------------------------
 
     def to_map(self, points: Array) -> Array:
         """``(n, 2)`` points in the map's frame (what the kernel's timing calls take)."""
@@ -245,68 +257,6 @@ class StaticMap:
             Wait((w.position[0] + ox, w.position[1] + oy), w.t_start, w.duration, w.obstacle_id)
             for w in waits
         )
-
-    def timed_search(
-        self,
-        movers: MovingSet,
-        start: Sequence[float],
-        goal: Sequence[float],
-        path: Array,
-        speed: float,
-        *,
-        upper: float,
-        max_expansions: int,
-        budget: Budget | None,
-    ) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
-        """The kernel's safe-interval search from ``start`` to ``goal`` (:mod:`planner.timing.sipp`).
-
-        ``movers`` from :meth:`movers`; ``path`` the static shortest path (in the caller's frame)
-        whose regions place the side-step points.
-        """
-        pts, ein, eout = self._standing_points()
-        local = pts - self._origin
-        a = np.asarray(start, dtype=np.float64) - self._origin
-        b = np.asarray(goal, dtype=np.float64) - self._origin
-        try:
-            status, rows, waits, expansions, vertices, chains, edges = self._kernel.timed_search(
-                movers.kernel,
-                np.ascontiguousarray(local),
-                ein,
-                eout,
-                float(a[0]),
-                float(a[1]),
-                float(b[0]),
-                float(b[1]),
-                self.to_map(path),
-                10 * self.tol,
-                float(speed),
-                float(self.tol),
-                float(upper),
-                int(max_expansions),
-                seconds_left(budget),
-            )
-        except _kernel.KernelTimeout:
-            raise timed_out(budget) from None
-        stats = {
-            "expansions": int(expansions),
-            "graph_vertices": int(vertices),
-            "chains": int(chains),
-            "chain_searches": int(edges),
-        }
-        if status == 4:
-            raise NoPath("the start is inside a moving obstacle's envelope at time 0")
-        if status == 3:
-            raise SearchCapReached(
-                f"the safe-interval search stopped after {max_expansions} expansions over "
-                f"{int(vertices)} graph vertices without reaching the goal; a plan may exist"
-            )
-        if status != 0:
-            raise NoPath("no timed path over the visibility graph avoids the moving obstacles")
-        out = self.from_map_rows(rows).copy()
-        out[0, :2] = start  # exactly the given points, whatever the translation rounded
-        out[-1, :2] = goal
-        out.setflags(write=False)
-        return out, self.from_map_waits(waits_of(waits, movers)), stats
 
     # --- helpers ------------------------------------------------------------------------------
 
@@ -375,7 +325,7 @@ def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[
     return tolerance(max(x1 - x0, y1 - y0)), np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
 
 
-def _scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None) -> float:
+def scene_tolerance(shapes: Sequence[Shape], workspace: Workspace | None) -> float:
     """The scene's tolerance (see :func:`_scene_frame`)."""
     return _scene_frame(shapes, workspace)[0]
 
@@ -477,37 +427,6 @@ def shortest_path(
     BudgetExceeded
     """
     return m.shortest_path(np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64), budget)
-
-
-def plan_visibility(
-    env: Environment,
-    *,
-    envelope: str = "exact",
-    budget: Budget | None = None,
-    static_map: StaticMap | None = None,
-) -> Plan:
-    """Plan with the visibility planner: the shortest static path, timed if obstacles move.
-
-    A static environment's plan drives the shortest path at robot speed without waits
-    (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
-    :func:`planner.timing.sipp.plan_timed`. ``static_map`` is ``prepare(...)`` of ``env``'s static
-    obstacles, reused across queries.
-
-    Raises
-    ------
-    NoPath, BudgetExceeded, InvalidEnvironment
-    """
-    if static_map is None:
-        static_map = prepare(
-            env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
-        )
-    path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
-    if env.moving_obstacles:
-        from ..timing.sipp import plan_timed
-
-        budget = budget or Budget(None)
-        return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)
-    return path_plan(path, env.robot.speed, envelope=envelope, stats=stats)
 
 
 def path_plan(path: Array, speed: float, *, envelope: str, stats: dict[str, Any] | None = None) -> Plan:

@@ -27,6 +27,12 @@ search stops with velocity tuning's plan in hand, that plan is returned with
 ``stats["proven_earliest"] = 0``; otherwise the plan is the earliest over the graph
 (``proven_earliest = 1``).
 
+The visibility planner itself is :func:`plan_visibility`: the static shortest path on a prepared
+map (:mod:`planner.shortest.visibility`), handed to :func:`plan_timed` when obstacles move. The
+dependency goes one way: the static map offers its kernel object, frame and standing points
+(:class:`~planner.shortest.visibility.StaticMap`), and this module builds the movers in that frame
+(:func:`map_movers`) and runs the kernel's search on them.
+
 Notes
 -----
 Optimal among plans whose bends lie on the graph's vertices and whose stops lie on chain stopping
@@ -36,16 +42,20 @@ plane). Every returned plan is collision-free with respect to the exact envelope
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from ..budget import Budget
+from .. import _kernel
+from ..budget import Budget, seconds_left, timed_out
 from ..errors import BudgetExceeded, NoPath, SearchCapReached
 from ..geometry import Array, polyline_length, tolerance
-from ..model import Environment, Plan, Wait
-from .movers import MovingSet
-from .velocity import tune_velocity
+from ..model import Environment, Obstacle, Plan, Wait
+from ..shortest.visibility import StaticMap, path_plan, prepare, shortest_path
+from .movers import MovingSet, movers_of
+from .velocity import tune_velocity, waits_of
 
-__all__ = ["MAX_EXPANSIONS", "plan_timed", "safe_interval_search"]
+__all__ = ["MAX_EXPANSIONS", "map_movers", "plan_timed", "plan_visibility", "safe_interval_search"]
 
 MAX_EXPANSIONS = 200_000
 """Expansions after which the search gives up with :class:`~planner.errors.SearchCapReached`: a
@@ -57,9 +67,15 @@ SEARCH_SHARE = 0.5
 """Share of the remaining budget the safe-interval search may use once velocity tuning has a plan."""
 
 
+def map_movers(static_map: StaticMap, obstacles: Sequence[Obstacle], envelope: str) -> MovingSet:
+    """The moving ``obstacles`` as kernel movers in ``static_map``'s frame, for envelope ``envelope``
+    (what :func:`safe_interval_search` takes, and velocity tuning of :meth:`StaticMap.to_map` points)."""
+    return movers_of(obstacles, static_map.safety, envelope, origin=static_map.origin)
+
+
 def safe_interval_search(
     env: Environment,
-    static_map: object,
+    static_map: StaticMap,
     movers: MovingSet,
     path: Array,
     budget: Budget,
@@ -67,10 +83,10 @@ def safe_interval_search(
 ) -> tuple[Array, tuple[Wait, ...], dict[str, int]]:
     """SIPP from ``env.start`` to ``env.goal`` on ``static_map`` (see module docstring).
 
-    ``path`` is the static shortest path (its regions place the side-step points). States whose
-    optimistic arrival (arrival plus straight-line time to the goal) is not below ``upper`` — the
-    arrival of a plan already in hand — are pruned. ``movers`` must be in the map's frame
-    (:meth:`planner.shortest.visibility.StaticMap.movers`).
+    ``path`` is the static shortest path in the caller's frame (its regions place the side-step
+    points). States whose optimistic arrival (arrival plus straight-line time to the goal) is not
+    below ``upper`` — the arrival of a plan already in hand — are pruned. ``movers`` must be in the
+    map's frame (:func:`map_movers`).
 
     Raises
     ------
@@ -82,24 +98,54 @@ def safe_interval_search(
     BudgetExceeded
         The time budget ran out.
     """
-    from ..shortest.visibility import StaticMap
-
-    assert isinstance(static_map, StaticMap)
-    return static_map.timed_search(
-        movers,
-        env.start,
-        env.goal,
-        path,
-        env.robot.speed,
-        upper=upper,
-        max_expansions=MAX_EXPANSIONS,
-        budget=budget,
-    )
+    pts, ein, eout = static_map.standing_points()
+    a, b = static_map.to_map(np.asarray(env.start)), static_map.to_map(np.asarray(env.goal))
+    tol = static_map.tol
+    try:
+        status, rows, waits, expansions, vertices, chains, edges = static_map.kernel.timed_search(
+            movers.kernel,
+            static_map.to_map(pts),
+            ein,
+            eout,
+            float(a[0, 0]),
+            float(a[0, 1]),
+            float(b[0, 0]),
+            float(b[0, 1]),
+            static_map.to_map(path),
+            10 * tol,
+            float(env.robot.speed),
+            float(tol),
+            float(upper),
+            int(MAX_EXPANSIONS),
+            seconds_left(budget),
+        )
+    except _kernel.KernelTimeout:
+        raise timed_out(budget) from None
+    stats = {
+        "expansions": int(expansions),
+        "graph_vertices": int(vertices),
+        "chains": int(chains),
+        "chain_searches": int(edges),
+    }
+    if status == 4:
+        raise NoPath("the start is inside a moving obstacle's envelope at time 0")
+    if status == 3:
+        raise SearchCapReached(
+            f"the safe-interval search stopped after {MAX_EXPANSIONS} expansions over "
+            f"{int(vertices)} graph vertices without reaching the goal; a plan may exist"
+        )
+    if status != 0:
+        raise NoPath("no timed path over the visibility graph avoids the moving obstacles")
+    out = static_map.from_map_rows(rows).copy()
+    out[0, :2] = env.start  # exactly the given points, whatever the translation rounded
+    out[-1, :2] = env.goal
+    out.setflags(write=False)
+    return out, static_map.from_map_waits(waits_of(waits, movers)), stats
 
 
 def plan_timed(
     env: Environment,
-    static_map: object,
+    static_map: StaticMap,
     path: Array,
     *,
     envelope: str,
@@ -110,12 +156,9 @@ def plan_timed(
 
     ``path`` is the static shortest path from start to goal on ``static_map``.
     """
-    from ..shortest.visibility import StaticMap
-
-    assert isinstance(static_map, StaticMap)
     tol = tolerance(env.extent)
     speed = env.robot.speed
-    movers = static_map.movers(env.moving_obstacles, envelope)
+    movers = map_movers(static_map, env.moving_obstacles, envelope)
     local = static_map.to_map(path)
     out_stats = dict(stats or {})
     lower = polyline_length(path) / speed
@@ -165,3 +208,32 @@ def plan_timed(
         lower_bound=lower,
         stats=out_stats,
     )
+
+
+def plan_visibility(
+    env: Environment,
+    *,
+    envelope: str = "exact",
+    budget: Budget | None = None,
+    static_map: StaticMap | None = None,
+) -> Plan:
+    """Plan with the visibility planner: the shortest static path, timed if obstacles move.
+
+    A static environment's plan drives the shortest path at robot speed without waits
+    (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
+    :func:`plan_timed`. ``static_map`` is :func:`~planner.shortest.visibility.prepare` of ``env``'s static
+    obstacles, reused across queries.
+
+    Raises
+    ------
+    NoPath, BudgetExceeded, InvalidEnvironment
+    """
+    if static_map is None:
+        static_map = prepare(
+            env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
+        )
+    path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
+    if env.moving_obstacles:
+        budget = budget or Budget(None)
+        return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)
+    return path_plan(path, env.robot.speed, envelope=envelope, stats=stats)

@@ -31,11 +31,11 @@ def static_reference_length(env: planner.Environment, algorithm: str) -> float:
     import shapely
 
     from planner.envelopes import envelope_geometry
-    from planner.shortest.visibility import _scene_tolerance
+    from planner.shortest.visibility import scene_tolerance
 
     envelope = planner.DEFAULT_ENVELOPE[algorithm]
     shapes = [o.shape for o in env.static_obstacles]
-    tol = _scene_tolerance(shapes, env.workspace)
+    tol = scene_tolerance(shapes, env.workspace)
     geometry = envelope_geometry(shapes, env.robot.safety - tol, envelope)
     rings = shapely.get_rings(shapely.get_parts(geometry))
     points = np.vstack([shapely.get_coordinates(r)[:-1] for r in rings]) if len(rings) else np.zeros((0, 2))

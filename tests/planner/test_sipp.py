@@ -2,7 +2,7 @@
 refinement step inside :func:`planner.plan`.
 
 Inputs are built with public functions only: :func:`planner.prepare` for the static map,
-:meth:`planner.shortest.visibility.StaticMap.movers` for the movers (in the map's frame). Every timed path
+:func:`planner.timing.sipp.map_movers` for the movers (in the map's frame). Every timed path
 it returns goes through the independent verifier.
 """
 
@@ -17,7 +17,7 @@ import pytest
 import planner
 from planner.geometry import tolerance
 from planner.timing.movers import moving_envelopes
-from planner.timing.sipp import MAX_EXPANSIONS, safe_interval_search
+from planner.timing.sipp import MAX_EXPANSIONS, map_movers, safe_interval_search
 from planner.timing.velocity import tune_velocity
 from planner.verify import verify
 from tests.scenarios import load_environment
@@ -30,7 +30,7 @@ def search(
 ) -> tuple[np.ndarray, tuple[planner.Wait, ...], dict[str, int]]:
     """The search as :func:`planner.timing.sipp.plan_timed` calls it, side-step points included."""
     static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
-    movers = static_map.movers(env.moving_obstacles, ENVELOPE)
+    movers = map_movers(static_map, env.moving_obstacles, ENVELOPE)
     return safe_interval_search(
         env, static_map, movers, static_path(env), budget or planner.Budget(30.0), upper=upper
     )
@@ -113,7 +113,7 @@ def test_a_start_inside_a_moving_envelope_at_time_zero_has_no_path() -> None:
     env = load_environment("edge-head-on")
     static_map = planner.prepare(env, algorithm="visibility", envelope=ENVELOPE).static_map
     inside = dataclasses.replace(env, start=(17.5, 3.0), goal=(1.0, 3.0))  # the mover's centre at t=0
-    movers = static_map.movers(inside.moving_obstacles, ENVELOPE)
+    movers = map_movers(static_map, inside.moving_obstacles, ENVELOPE)
     with pytest.raises(planner.NoPath, match="at time 0"):
         safe_interval_search(
             inside, static_map, movers, np.array([inside.start, inside.goal]), planner.Budget(30.0)

@@ -28,14 +28,8 @@ from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
 from planner.envelopes import envelope_geometry
 from planner.geometry import polyline_length
 from planner.model import Shape
-from planner.shortest.visibility import (
-    PATH_LENGTH_BOUND,
-    StaticMap,
-    path_plan,
-    plan_visibility,
-    prepare,
-    shortest_path,
-)
+from planner.shortest.visibility import PATH_LENGTH_BOUND, StaticMap, path_plan, prepare, shortest_path
+from planner.timing.sipp import plan_visibility
 from planner.verify import assert_valid
 from tests.planner.reference import reference_length
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
