@@ -31,7 +31,7 @@ import numpy as np
 
 import planner
 from planner import Fleet, FleetRobot, Robot
-from planner.fleet import separation
+from planner.fleet.prioritised import separation
 from schemas.convert import to_environment
 from schemas.environment import EnvironmentIn
 from schemas.fleet import FleetIn

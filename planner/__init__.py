@@ -26,8 +26,8 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
-from .fleet import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
-from .fleet_verify import FleetConflict, FleetMember, FleetReport, verify_fleet
+from .fleet.prioritised import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
+from .fleet.verify import FleetConflict, FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .geometry import TOUCH_TOL
 from .model import (

@@ -31,7 +31,7 @@ def _workspace(fleet: FleetIn) -> pm.Workspace | None:
 
 
 def to_fleet_robot(r: FleetRobotIn) -> planner.FleetRobot:
-    """A planner :class:`~planner.fleet.FleetRobot` from its wire model."""
+    """A planner :class:`~planner.FleetRobot` from its wire model."""
     return planner.FleetRobot(
         id=r.id,
         robot=pm.Robot(r.robot.radius, r.robot.clearance, r.robot.speed),
@@ -42,7 +42,7 @@ def to_fleet_robot(r: FleetRobotIn) -> planner.FleetRobot:
 
 
 def to_fleet(fleet: FleetIn) -> planner.Fleet:
-    """A planner :class:`~planner.fleet.Fleet` from a validated wire model.
+    """A planner :class:`~planner.Fleet` from a validated wire model.
 
     Raises
     ------

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from planner.fleet import Fleet
+from planner.fleet.prioritised import Fleet
 from planner.model import Environment
 from schemas.convert import to_environment
 from schemas.environment import EnvironmentIn

@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 import planner
 from planner import Fleet, FleetRobot, Obstacle, Robot, Workspace, rectangle
-from planner.fleet import separation, simplify_rows
+from planner.fleet.prioritised import separation, simplify_rows
+from planner.fleet.refuges import refuge_points
 from planner.geometry import point_segment_distance
-from planner.refuges import refuge_points
 from tests.fleets import assert_valid_fleet_plan
 from tests.scenarios import FLEET_NAMES, load_document, load_fleet
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import planner
 from planner import Circle, Environment, FleetMember, Obstacle, Robot, Trajectory, rectangle, verify_fleet
-from planner.fleet_verify import required_separation
+from planner.fleet.verify import required_separation
 
 R = Robot(radius=0.3, clearance=0.1, speed=1.0)
 

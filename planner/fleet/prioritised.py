@@ -17,7 +17,7 @@ goal is such a start (robots trading places), or no plan does — it plans throu
 robot standing there must then leave in time: its own plan, made later against this one, either
 does or fails. When the single-robot planner finds no plan because it cannot stand aside (it bends
 only at obstacle corners and at waiting places beside the movers' bands), the robot is routed
-through a *refuge* (:mod:`planner.refuges`): a place beside its way that no earlier robot passes,
+through a *refuge* (:mod:`planner.fleet.refuges`): a place beside its way that no earlier robot passes,
 where it waits until the way is free. And since the single-robot planner does not judge
 what happens after arrival while a fleet does (a parked robot still occupies its goal), a robot
 whose goal an earlier robot passes after it would arrive is made to arrive later: it waits at its
@@ -58,17 +58,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .budget import Budget
-from .checks import check_environment
-from .errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
-from .fleet_verify import FleetMember
-from .geometry import TOUCH_TOL, Array, as_points, point_segment_distance
-from .model import Circle, Environment, Obstacle, Plan, Point, Robot, Wait, Workspace
-from .motion import Trajectory
+from ..budget import Budget
+from ..checks import check_environment
+from ..errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
+from ..geometry import TOUCH_TOL, Array, as_points, point_segment_distance
+from ..model import Circle, Environment, Obstacle, Plan, Point, Robot, Wait, Workspace
+from ..motion import Trajectory
 from .refuges import refuge_points
+from .verify import FleetMember
 
 if TYPE_CHECKING:
-    from . import Prepared
+    from .. import Prepared
 
 __all__ = [
     "FleetRobot",
@@ -485,7 +485,7 @@ class _Planner:
         built, or with a refuge for an end (free by construction): the planner does not check it
         again.
         """
-        from . import plan
+        from .. import plan
 
         left = self.budget.remaining()
         if left <= 0.0:
@@ -591,7 +591,7 @@ class _Planner:
         :func:`planner.verify` against the robot's obstacles and discs (the wait in between is
         new), and dropped if it is not valid.
         """
-        from .verify import verify
+        from ..verify import verify
 
         solo = self.solo(r)
         avoid = [
@@ -644,7 +644,7 @@ def _prepare_maps(
     envelope: str | None,
 ) -> dict[tuple[float, float], Prepared]:
     """One prepared static map per robot size (``radius``, ``clearance``), reusing ``given`` ones."""
-    from . import prepare
+    from .. import prepare
 
     maps = dict(given or {})
     for j, r in enumerate(fleet.robots):

@@ -1,10 +1,11 @@
 """Refuges: places beside a robot's way where it can stand aside while another robot passes.
 
 The single-robot planner bends only at the static map's vertices and at the stopping and waiting
-places it derives from the moving obstacles' envelopes (:mod:`planner.timing.sipp`). Where none of them
-lets a robot stand aside — say in a passing bay whose corners are too close to the corridor, and
-no waiting place reaches inside — the fleet planner (:mod:`planner.fleet`) routes the robot through
-a refuge: first to the refuge, then on to its goal, waiting there as long as it must.
+places it derives from the moving obstacles' envelopes (:mod:`planner.timing.sipp`). Where none of
+them lets a robot stand aside — say in a passing bay whose corners are too close to the corridor,
+and no waiting place reaches inside — the fleet planner (:mod:`planner.fleet.prioritised`) routes
+the robot through a refuge: first to the refuge, then on to its goal, waiting there as long as it
+must.
 
 A refuge is a point off the robot's shortest path, at a few multiples of the robots' separation to
 either side of it, that is
@@ -25,8 +26,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .geometry import Array, point_segment_distance
-from .model import Obstacle, Workspace
+from ..geometry import Array, point_segment_distance
+from ..model import Obstacle, Workspace
 
 __all__ = ["refuge_points", "OFFSETS", "MAX_SAMPLES"]
 

@@ -30,9 +30,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .geometry import TOUCH_TOL, Array, point_segment_distance
-from .model import Environment, Plan
-from .verify import Report, verify
+from ..geometry import TOUCH_TOL, Array, point_segment_distance
+from ..model import Environment, Plan
+from ..verify import Report, verify
 
 __all__ = ["FleetMember", "FleetConflict", "FleetReport", "verify_fleet", "required_separation"]
 
