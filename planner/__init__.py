@@ -26,8 +26,8 @@ from .errors import (
     SearchCapReached,
     StartBlocked,
 )
-from .fleet import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
-from .fleet_verify import FleetConflict, FleetMember, FleetReport, verify_fleet
+from .fleet.prioritised import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
+from .fleet.verify import FleetConflict, FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
 from .geometry import TOUCH_TOL
 from .model import (
@@ -136,7 +136,7 @@ def _as_planned(env: Environment, algorithm: str) -> Environment:
     if robot.safety == 0.0 or robot.safety >= TOUCH_TOL:
         return env
     if algorithm == "visibility":
-        from . import visibility
+        from .shortest import visibility
 
         if not getattr(visibility, "POINT_ROBOTS", False):
             return env
@@ -186,10 +186,10 @@ def prepare(
     origin = frame_origin(env)
     env = to_local(_as_planned(env, algorithm), origin)
     if algorithm == "direction":
-        from .direction import prepare_direction
+        from .paper.direction import prepare_direction
 
         return Prepared(algorithm, envelope, prepare_direction(env), origin, shapes)
-    from .visibility import prepare as prepare_visibility
+    from .shortest.visibility import prepare as prepare_visibility
 
     static_map = prepare_visibility(
         env.static_obstacles,
@@ -261,12 +261,14 @@ def plan(
     local = to_local(_as_planned(env, algorithm), origin)
     try:
         if algorithm == "direction":
-            from .direction import BoxMap, plan_direction
+            from .paper.direction import BoxMap
+            from .paper.waiting import plan_direction
 
             assert static_map is None or isinstance(static_map, BoxMap)
             result = plan_direction(local, envelope=envelope, budget=budget, static_map=static_map)
         else:
-            from .visibility import StaticMap, plan_visibility
+            from .shortest.visibility import StaticMap
+            from .timing.sipp import plan_visibility
 
             assert static_map is None or isinstance(static_map, StaticMap)
             result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)

@@ -28,8 +28,9 @@ from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
 from planner.envelopes import envelope_geometry
 from planner.geometry import polyline_length
 from planner.model import Shape
+from planner.shortest.visibility import PATH_LENGTH_BOUND, StaticMap, path_plan, prepare, shortest_path
+from planner.timing.sipp import plan_visibility
 from planner.verify import assert_valid
-from planner.visibility import PATH_LENGTH_BOUND, path_plan, plan_visibility, prepare, shortest_path
 from tests.planner.reference import reference_length
 from tests.scenarios import SCENARIO_NAMES, load_document, load_environment
 
@@ -48,7 +49,7 @@ def _verify(env: Environment, plan: planner.Plan) -> None:
     assert report.ok, [v.message for v in report.violations]
 
 
-def _reference(env: Environment, m: planner.visibility.StaticMap) -> float:
+def _reference(env: Environment, m: StaticMap) -> float:
     """The brute-force shortest path around the envelopes as GEOS builds them (arcs circumscribed
     in 0.1 rad steps: at most ``POLYGON_BOUND`` longer than the true shortest path), through every
     ring vertex. Independent of the kernel: it shares no code with it."""
@@ -69,7 +70,7 @@ def _matches_reference(ours: float, ref: float) -> bool:
     return ref / (1 + POLYGON_BOUND) - 1e-9 <= ours <= ref * (1 + PATH_LENGTH_BOUND) + 1e-9
 
 
-def _length(m: planner.visibility.StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
+def _length(m: StaticMap, a: tuple[float, float], b: tuple[float, float]) -> float:
     return polyline_length(shortest_path(m, a, b)[0])
 
 
@@ -85,7 +86,7 @@ def test_static_scenarios_give_verified_plans_no_longer_than_the_papers(name: st
     assert ours.lower_bound == pytest.approx(ours.length / env.robot.speed)
     assert ours.duration == pytest.approx(ours.length / env.robot.speed)
     assert {"vertices", "expansions", "visibility_checks"} <= set(ours.stats)
-    from planner.direction import plan_direction  # written alongside
+    from planner.paper.waiting import plan_direction  # written alongside
 
     paper = plan_direction(env, envelope="box", budget=Budget(30.0))
     assert ours.length <= paper.length + 1e-6
