@@ -155,24 +155,60 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
     // A cell whose every point is seen from c outside the cone of departure directions (widened
     // by what the radii can turn a tangent) holds no candidate: skip it whole.
     const bool coned = v < n_ && !nodes_[v].full;
-    const double slack = 0.7072 * g.cell + rho(v) + m_.max_rho();
     const double turn = coned ? nodes_[v].turn : 0.0;
     const V2 from = coned ? static_cast<double>(sigma) * nodes_[v].ein : V2{1, 0};
+    // The cone widened for ring r, as its two edge directions: set once per ring from the
+    // nearest a cell centre of the ring can be (so the widening holds for all its cells).
+    bool cone_on = false, cone_wide = false;
+    V2 cone_lo{1, 0}, cone_hi{1, 0};
+    auto set_ring = [&](int r) {
+        // A ring-r cell's centre is at least dist from c and its nodes within h of the centre;
+        // a tangent between circles of radii rho(v) and rho(w) turns from the line of their
+        // centres by at most asin((rho(v) + rho(w)) / distance).
+        cone_on = false;
+        if (!coned) return;
+        double dist = (r - 0.5) * g.cell, h = 0.7072 * g.cell, radii = rho(v) + m_.max_rho();
+        if (!(dist > h) || !(dist - h > radii)) return;
+        double widen = std::asin(h / dist) + std::asin(radii / (dist - h)) + kAngleTol;
+        double span = turn + 2 * widen;
+        if (span >= kTwoPi) return;
+        cone_on = true;
+        cone_wide = span > M_PI;
+        auto rotate = [](V2 d, double a) {
+            double ca = std::cos(a), sa = std::sin(a);
+            return V2{d.x * ca - d.y * sa, d.x * sa + d.y * ca};
+        };
+        cone_lo = rotate(from, -widen), cone_hi = rotate(from, turn + widen);
+    };
     auto outside_cone = [&](int i, int j) {
-        if (!coned) return false;
+        if (!cone_on) return false;
         V2 mid{g.x0 + (i + 0.5) * g.cell - c.x, g.y0 + (j + 0.5) * g.cell - c.y};
-        double dist = norm(mid);
-        if (!(dist > slack)) return false;
-        double widen = std::asin(slack / dist) + kAngleTol;
-        double a = std::atan2(cross(from, mid), dot(from, mid));  // (-pi, pi], from the cone's start
-        return a < -widen || a > turn + widen;
+        if (cone_wide)  // strictly inside the (narrow) complement, from cone_hi round to cone_lo
+            return cross(cone_hi, mid) > 0 && cross(mid, cone_lo) > 0;
+        return cross(cone_lo, mid) < 0 || cross(mid, cone_hi) < 0;
     };
     auto take = [&](int i, int j) {
         if (outside_cone(i, j)) return;
         for (const int32_t* w = g.begin(i, j); w != g.end(i, j); ++w) {
             if (*w == v) continue;
             const Node& nd = nodes_[*w];
+            // A tangent leaves within asin((rho(v) + rho(w)) / D) of the centres' direction e
+            // (length D), so a direction in a cone is within that of e: the cross products
+            // against the cone's sides, scaled by D, are at least -(rho(v) + rho(w)) less the
+            // angle tolerance. This settles most pairs without the tangent (not a start
+            // touching the circle: it joins the circle along no tangent).
+            V2 e = nd.c - c;
+            double slack = rho(v) + nd.rho + (kAngleTol + 1e-12) * (std::fabs(e.x) + std::fabs(e.y));
+            bool start_on = v == n_;
+            if (!start_on && coned) {
+                V2 ue = static_cast<double>(sigma) * e;
+                if (cross(nodes_[v].ein, ue) < -slack || cross(ue, nodes_[v].eout) < -slack) continue;
+            }
             for (int sw : {1, -1}) {
+                if (!start_on && !nd.full) {
+                    V2 ue = static_cast<double>(sw) * e;
+                    if (cross(nd.ein, ue) < -slack || cross(ue, nd.eout) < -slack) continue;
+                }
                 Cand k;
                 k.to = *w;
                 k.sigma = static_cast<int8_t>(sw);
@@ -188,6 +224,7 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
     };
     for (int r = lo; r < hi; ++r) {
         tick();
+        set_ring(r);
         if (r == 0) {
             take(i0, j0);
             continue;

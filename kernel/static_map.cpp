@@ -178,11 +178,6 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
     node_grid_ = build_grid(node_boxes, nb, 1e-9, deadline);
 }
 
-bool StaticMap::in_workspace(V2 p) const {
-    return !has_workspace_ ||
-           (p.x >= ws_[0] - tol_ && p.x <= ws_[2] + tol_ && p.y >= ws_[1] - tol_ && p.y <= ws_[3] + tol_);
-}
-
 bool StaticMap::inside_shape(V2 p, int32_t except) const {
     const int32_t n_poly = static_cast<int32_t>(offsets_.empty() ? 0 : offsets_.size() - 1);
     int i = shape_grid_.cx(p.x), j = shape_grid_.cy(p.y);
@@ -299,6 +294,9 @@ bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
         return false;
     scratch.begin(feature_count() + offsets_.size());
     const double thr = need();
+    // Every point of the arc lies within r of its centre, so a feature at least r + thr from the
+    // centre keeps thr from the arc: most features are settled without the arc's trigonometry.
+    const double reach = arc.r + thr;
     for (int j = grid_.cy(y0); j <= grid_.cy(y1); ++j)
         for (int i = grid_.cx(x0); i <= grid_.cx(x1); ++i)
             for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
@@ -306,9 +304,12 @@ bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
                 scratch.seen[*f] = scratch.stamp;
                 if (static_cast<size_t>(*f) >= edges_.size()) {
                     const Disc& d = discs_[*f - edges_.size()];
+                    V2 dc = d.c - arc.c;
+                    if (dot(dc, dc) >= (reach + d.r) * (reach + d.r)) continue;
                     if (arc.distance(d.c) < d.r + thr) return false;
                 } else {
                     const Edge& e = edges_[*f];
+                    if (point_segment_distance2(arc.c, e.a, e.b) >= reach * reach) continue;
                     if (arc.distance(e.a, e.b) < thr) return false;
                 }
             }

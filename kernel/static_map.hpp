@@ -115,7 +115,10 @@ class StaticMap {
     bool point_free(V2 p, Scratch& scratch) const;
     // Distance from p to the nearest obstacle, capped at `cap`.
     double clearance(V2 p, double cap, Scratch& scratch) const;
-    bool in_workspace(V2 p) const;
+    bool in_workspace(V2 p) const {  // inline: the search asks it of every candidate
+        return !has_workspace_ ||
+               (p.x >= ws_[0] - tol_ && p.x <= ws_[2] + tol_ && p.y >= ws_[1] - tol_ && p.y <= ws_[3] + tol_);
+    }
 
     double need() const { return point_mode_ ? 0.0 : safety_ - tol_; }
     bool point_mode() const { return point_mode_; }
