@@ -203,7 +203,30 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             heap.pop();
             uint64_t here = key(i, k);
             if (j >= 0) {
-                // Evaluate edge i -> j from state (i, k), left no earlier than `arrival`.
+                // Evaluate edge i -> j from state (i, k), left no earlier than `arrival`. It
+                // arrives no earlier than lb, and in j's safe interval kk no earlier than its
+                // start: a state of j already expanded, or reached by then, or that cannot beat
+                // the plan in hand gains nothing from this edge. With none left the edge is
+                // dropped; else it waits behind the earliest it can give (which keeps the order
+                // exact), so an edge into a place a mover occupies for now costs nothing yet.
+                double lb = arrival + norm(g.at(j) - g.at(i)) / in.speed;
+                const auto& sj = g.safe(j);
+                double soonest = kInf;
+                for (size_t kk = 0; kk < sj.size(); ++kk) {
+                    if (sj[kk].hi < lb) continue;
+                    double t = std::max(lb, sj[kk].lo);
+                    if (t + h(j) >= in.upper || t >= soonest) continue;
+                    uint64_t state = key(j, static_cast<int32_t>(kk));
+                    if (closed.count(state)) continue;
+                    auto b = best.find(state);
+                    if (b != best.end() && b->second <= t) continue;
+                    soonest = t;
+                }
+                if (soonest == kInf) continue;
+                if (double later = soonest + h(j); later > f + 1e-12 * (1 + f)) {
+                    heap.push({later, arrival, i, k, j});
+                    continue;
+                }
                 auto found = chain_of.find(key(i, j));
                 int32_t c;
                 if (found == chain_of.end()) {
