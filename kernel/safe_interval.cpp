@@ -55,6 +55,8 @@ class Graph {
         n_extra_ = pts_.size() - 2 - n_static_;
         for (V2 q : in.trail) add(q);
         size_t n = pts_.size();
+        extra_grid_ = point_grid(2 + n_static_, 2 + n_static_ + n_extra_);
+        trail_grid_ = point_grid(2 + n_static_ + n_extra_, n);
         nbrs_.resize(n);
         done_.assign(n, 0);
         thr_.assign(n, -1.0);
@@ -86,28 +88,81 @@ class Graph {
             if (tangent(j, d) && (!on_map || tangent(i - 2, d))) out.push_back(v);
         }
         if (i != 1) out.push_back(1);
-        size_t first_trail = 2 + n_static_ + n_extra_;
-        nearest(i, 2 + n_static_, first_trail, kExtraNeighbours, out);
-        nearest(i, first_trail, pts_.size(), kTrailNeighbours, out);
+        nearest(i, extra_grid_, kExtraNeighbours, out);
+        nearest(i, trail_grid_, kTrailNeighbours, out);
         done_[i] = 1;
         return out;
     }
 
-    // The `count` vertices of [from, to) nearest to vertex i (i aside), appended to `out`.
-    void nearest(int32_t i, size_t from, size_t to, size_t count, std::vector<int32_t>& out) const {
-        // Insertion into a short sorted list: count is a dozen, the range a few thousand.
+    // A uniform grid over the points [from, to), about two a cell (CSR, like the map's grids).
+    Grid point_grid(size_t from, size_t to) const {
+        Grid g;
+        if (from >= to) {
+            g.start.assign(2, 0);
+            return g;
+        }
+        V2 lo{kInf, kInf}, hi{-kInf, -kInf};
+        for (size_t v = from; v < to; ++v)
+            lo = {std::min(lo.x, pts_[v].x), std::min(lo.y, pts_[v].y)},
+            hi = {std::max(hi.x, pts_[v].x), std::max(hi.y, pts_[v].y)};
+        double span = std::max(hi.x - lo.x, hi.y - lo.y);
+        int side = std::clamp(static_cast<int>(std::sqrt(0.5 * static_cast<double>(to - from))), 1, 256);
+        g.x0 = lo.x, g.y0 = lo.y, g.cell = span > 0 ? span / side : 1.0;
+        g.nx = std::clamp(static_cast<int>((hi.x - lo.x) / g.cell) + 1, 1, side + 1);
+        g.ny = std::clamp(static_cast<int>((hi.y - lo.y) / g.cell) + 1, 1, side + 1);
+        g.start.assign(static_cast<size_t>(g.nx) * g.ny + 1, 0);
+        for (size_t v = from; v < to; ++v) ++g.start[g.cy(pts_[v].y) * g.nx + g.cx(pts_[v].x) + 1];
+        for (size_t c = 1; c < g.start.size(); ++c) g.start[c] += g.start[c - 1];
+        g.items.resize(to - from);
+        std::vector<int32_t> fill(g.start.begin(), g.start.end() - 1);
+        for (size_t v = from; v < to; ++v)
+            g.items[fill[g.cy(pts_[v].y) * g.nx + g.cx(pts_[v].x)]++] = static_cast<int32_t>(v);
+        return g;
+    }
+
+    // The `count` points of grid g nearest to vertex i (i aside; ties by index), appended to
+    // `out`: rings of cells round i's cell, until the next ring cannot hold a nearer one.
+    void nearest(int32_t i, const Grid& g, size_t count, std::vector<int32_t>& out) const {
+        if (g.items.empty()) return;
+        // Insertion into a short sorted list: count is a dozen.
         std::pair<double, int32_t> best[kExtraNeighbours > kTrailNeighbours ? kExtraNeighbours : kTrailNeighbours];
         count = std::min(count, sizeof(best) / sizeof(best[0]));
         size_t kept = 0;
         V2 p = pts_[i];
-        for (size_t v = from; v < to; ++v) {
-            if (static_cast<int32_t>(v) == i) continue;
-            V2 d = pts_[v] - p;
-            std::pair<double, int32_t> x{dot(d, d), static_cast<int32_t>(v)};
-            if (kept == count && !(x < best[kept - 1])) continue;
-            size_t k = kept < count ? kept++ : kept - 1;
-            for (; k > 0 && x < best[k - 1]; --k) best[k] = best[k - 1];
-            best[k] = x;
+        auto visit = [&](int ci, int cj) {
+            for (const int32_t* v = g.begin(ci, cj); v != g.end(ci, cj); ++v) {
+                if (*v == i) continue;
+                V2 d = pts_[*v] - p;
+                std::pair<double, int32_t> x{dot(d, d), *v};
+                if (kept == count && !(x < best[kept - 1])) continue;
+                size_t k = kept < count ? kept++ : kept - 1;
+                for (; k > 0 && x < best[k - 1]; --k) best[k] = best[k - 1];
+                best[k] = x;
+            }
+        };
+        // Rings count from p's cell (clamped to the grid when p lies outside it): a ring-r cell
+        // is r cells from it along one axis, so at least r - 1 cells from p.
+        int i0 = g.cx(p.x), j0 = g.cy(p.y);
+        int rings = std::max(g.nx, g.ny);
+        for (int r = 0; r <= rings; ++r) {
+            if (kept == count && r >= 2) {
+                double reach = (r - 1) * g.cell;
+                if (reach * reach > best[kept - 1].first) break;
+            }
+            if (r == 0) {
+                visit(i0, j0);
+                continue;
+            }
+            for (int ci = i0 - r; ci <= i0 + r; ++ci) {
+                if (ci < 0 || ci >= g.nx) continue;
+                if (j0 - r >= 0) visit(ci, j0 - r);
+                if (j0 + r < g.ny) visit(ci, j0 + r);
+            }
+            for (int cj = j0 - r + 1; cj <= j0 + r - 1; ++cj) {
+                if (cj < 0 || cj >= g.ny) continue;
+                if (i0 - r >= 0) visit(i0 - r, cj);
+                if (i0 + r < g.nx) visit(i0 + r, cj);
+            }
         }
         for (size_t k = 0; k < kept; ++k) out.push_back(best[k].second);
     }
@@ -147,6 +202,7 @@ class Graph {
     double tol_;
     std::vector<V2> pts_;
     size_t n_static_, n_extra_ = 0;
+    Grid extra_grid_, trail_grid_;  // side-step and trail points, for nearest()
     std::vector<std::vector<int32_t>> nbrs_;
     std::vector<uint8_t> done_;
     std::vector<double> thr_;
