@@ -94,6 +94,11 @@ class Circle:
         return self.center
 
     @property
+    def extent(self) -> float:
+        """Largest absolute coordinate of the disc."""
+        return max(abs(float(self.center[0])), abs(float(self.center[1]))) + self.radius
+
+    @property
     def bounds(self) -> tuple[float, float, float, float]:
         cx, cy = float(self.center[0]), float(self.center[1])
         r = self.radius
@@ -110,10 +115,17 @@ class Polygon:
 
     vertices: Array
     kind: str = "polygon"
+    _extent: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # Copy, freeze and orient counter-clockwise: envelopes' outward normals rely on it.
         object.__setattr__(self, "vertices", ensure_ccw(self.vertices))
+        object.__setattr__(self, "_extent", float(np.abs(self.vertices).max()) if len(self.vertices) else 0.0)
+
+    @property
+    def extent(self) -> float:
+        """Largest absolute coordinate of the polygon (kept: every environment holding it asks)."""
+        return self._extent
 
     @property
     def centroid(self) -> Array:
@@ -172,11 +184,16 @@ def polygons(rings: Sequence[Sequence[Sequence[float]]], kinds: Sequence[str]) -
     for k in np.flatnonzero(~(ring_signed_areas(coords, counts) > 0)).tolist():
         coords[starts[k] : ends[k]] = coords[starts[k] : ends[k]][::-1].copy()
     coords.setflags(write=False)
+    nonempty = counts > 0
+    reach = np.zeros(len(rings))
+    if len(coords):
+        reach[nonempty] = np.maximum.reduceat(np.abs(coords).max(axis=1), np.asarray(starts)[nonempty])
     out = []
-    for s, e, kind in zip(starts, ends, kinds, strict=True):
+    for s, e, kind, far in zip(starts, ends, kinds, reach.tolist(), strict=True):
         shape = object.__new__(Polygon)  # already copied, oriented and frozen: skip __post_init__
         object.__setattr__(shape, "vertices", coords[s:e])
         object.__setattr__(shape, "kind", kind)
+        object.__setattr__(shape, "_extent", far)
         out.append(shape)
     return out
 
@@ -226,9 +243,9 @@ class Environment:
     def extent(self) -> float:
         """Largest absolute coordinate in the scene (for :func:`planner.geometry.tolerance`).
 
-        Computed once per environment (every query of the planners asks for it) and with one
-        numpy reduction over all polygon vertices: a scene of thousands of obstacles would
-        otherwise spend milliseconds here on every call.
+        Computed once per environment (every query of the planners asks for it), from each
+        shape's own extent (a polygon keeps it): a fleet builds an environment per robot over the
+        same thousand obstacles, and a reduction over all their vertices cost milliseconds each.
         """
         got = self._extent
         if got is not None:
@@ -237,15 +254,7 @@ class Environment:
         if self.workspace is not None:
             w = self.workspace
             values += [abs(w.min_x), abs(w.min_y), abs(w.max_x), abs(w.max_y)]
-        rings = []
-        for o in self.obstacles:
-            shape = o.shape
-            if isinstance(shape, Circle):
-                values.append(float(np.abs(shape.center).max()) + shape.radius)
-            else:
-                rings.append(shape.vertices)
-        if rings:
-            values.append(float(np.abs(np.concatenate(rings)).max()))
+        values.extend(o.shape.extent for o in self.obstacles)
         got = float(max(values))
         object.__setattr__(self, "_extent", got)
         return got

@@ -476,6 +476,7 @@ class _Planner:
         self.envelope = envelope
         self._solo: dict[str, Plan] = {}
         self._discs: dict[tuple[int, float], Obstacle] = {}
+        self._rows: dict[int, tuple[Plan, Array]] = {}
         self.calls = 0
 
     def plan(self, r: FleetRobot, env: Environment, robots_left: int) -> Plan:
@@ -509,13 +510,21 @@ class _Planner:
             got = self._solo[r.id] = self.plan(r, self.fleet.environment(r), 1)
         return got
 
+    def rows(self, plan: Plan) -> Array:
+        """``plan``'s rows as a trajectory (:func:`_rows`), made once per plan: every later robot
+        asks for the rows of every earlier one."""
+        got = self._rows.get(id(plan))
+        if got is None or got[0] is not plan:
+            got = self._rows[id(plan)] = (plan, _rows(plan))
+        return got[1]
+
     def disc(self, h: FleetRobot, plan: Plan, viewer: Robot) -> Obstacle:
         """Robot ``h`` following ``plan`` as ``viewer`` must avoid it (made once per plan and
         clearance: every later robot of a size sees the same disc)."""
         key = (id(plan), viewer.clearance)
         got = self._discs.get(key)
         if got is None:
-            got = self._discs[key] = _disc(h, _rows(plan), viewer)
+            got = self._discs[key] = _disc(h, self.rows(plan), viewer)
         return got
 
     def plan_robot(
@@ -552,7 +561,7 @@ class _Planner:
         # robot parked at its goal must not be in the way of an earlier robot passing it later.
         goal = np.asarray(r.goal, dtype=np.float64)
         park = max(
-            (last_visit(_rows(p), goal, separation(h.robot, r.robot) - TOUCH_TOL)[0] for h, p in before),
+            (last_visit(self.rows(p), goal, separation(h.robot, r.robot) - TOUCH_TOL)[0] for h, p in before),
             default=-math.inf,
         )
         if got.duration >= park:
@@ -613,7 +622,7 @@ class _Planner:
         goal = np.asarray(r.goal, dtype=np.float64)
         blame = max(
             before,
-            key=lambda hp: last_visit(_rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0],
+            key=lambda hp: last_visit(self.rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0],
         )[0].id
         places: list[Point] = ([r.start] if math.isfinite(not_before) else []) + spots
         for spot in places:
