@@ -84,9 +84,15 @@ def _clear_of_paths(points: Array, paths: Sequence[tuple[Array, float]]) -> Arra
     ok = np.ones(len(points), dtype=bool)
     for poly, keep in paths:
         poly = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+        # Only the points still clear and within the path's bounds grown by its distance can be
+        # too near it (a fleet's paths each cross a small part of the map).
+        lo, hi = poly.min(axis=0) - keep, poly.max(axis=0) + keep
+        idx = np.flatnonzero(ok & (points >= lo).all(axis=1) & (points <= hi).all(axis=1))
+        if not len(idx):
+            continue
         a, b = (poly[:-1], poly[1:]) if len(poly) > 1 else (poly, poly)
-        d = point_segment_distance(points[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
-        ok &= d >= keep
+        d = point_segment_distance(points[idx, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+        ok[idx[d < keep]] = False
     return ok
 
 
