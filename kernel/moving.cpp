@@ -491,8 +491,9 @@ bool Movers::near_leg(const Mover& m, V2 a, V2 u, double length, V2 w, double& t
     return ta <= tb;
 }
 
-LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
-    LegRegions out;
+void Movers::leg_regions(V2 a, V2 b, double t_from, LegRegions& out) const {
+    out.regions.clear();
+    out.pool.clear();
     V2 d = b - a;
     double length = norm(d);
     V2 u = length > 0 ? (1.0 / length) * d : V2{1, 0};
@@ -509,7 +510,6 @@ LegRegions Movers::leg_regions(V2 a, V2 b, double t_from) const {
             disc_regions(d, a, u, length, off, pc.vel, ta, tb, group, out);
         }
     });
-    return out;
 }
 
 void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, V2 off, V2 w, double ta,

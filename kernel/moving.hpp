@@ -131,7 +131,13 @@ class Movers {
     }
 
     // Forbidden regions of the leg a -> b from t_from on.
-    LegRegions leg_regions(V2 a, V2 b, double t_from) const;
+    LegRegions leg_regions(V2 a, V2 b, double t_from) const {
+        LegRegions out;
+        leg_regions(a, b, t_from, out);
+        return out;
+    }
+    // The same into `out` (cleared first), so a caller building many legs reuses its buffers.
+    void leg_regions(V2 a, V2 b, double t_from, LegRegions& out) const;
     // Forbidden open intervals of standing at p from t_from on: (lo, hi, mover) triples appended.
     struct Interval {
         double lo, hi;

@@ -56,14 +56,16 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     Chain ch;
     double s_base = 0;
     size_t n = polyline.size();
-    std::vector<double> cuts;
-    std::vector<std::pair<int64_t, double>> groups;
+    // Scratch kept per thread: a search builds thousands of chains.
+    thread_local std::vector<double> cuts;
+    thread_local std::vector<std::pair<int64_t, double>> groups;
+    thread_local LegRegions leg;
     for (size_t i = 0; i + 1 < n; ++i) {
         if (deadline.expired()) throw Expired{};
         V2 a = polyline[i], b = polyline[i + 1];
         double length = norm(b - a);
         if (length == 0) continue;
-        LegRegions leg = movers.leg_regions(a, b, t_from);
+        movers.leg_regions(a, b, t_from, leg);
         // One stopping point just before each group of regions (a convex piece of an envelope on
         // one trajectory piece): where its union begins along the leg.
         groups.clear();
