@@ -33,6 +33,8 @@ about 1.5e-11 m of absolute precision at 1e5 m, a hundred times below the finest
 def frame_origin(env: Environment) -> tuple[float, float]:
     """The local frame's origin for ``env``: ``(0, 0)`` near the origin, else an integer point of the
     static part's bounding box (its centre; the start and goal when there is no static part)."""
+    if env.extent <= FAR:  # the (kept) extent bounds every box below: the usual case, at no cost
+        return (0.0, 0.0)
     boxes = [o.shape.bounds for o in env.static_obstacles]
     if env.workspace is not None:
         w = env.workspace
