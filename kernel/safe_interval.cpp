@@ -67,6 +67,7 @@ class Graph {
     size_t size() const { return pts_.size(); }
     V2 at(int32_t i) const { return pts_[i]; }
 
+    const std::vector<SafeInterval>* known_safe(int32_t i) const { return safe_done_[i] ? &safe_[i] : nullptr; }
     const std::vector<SafeInterval>& safe(int32_t i) {
         if (!safe_done_[i]) safe_[i] = standing_safe(movers_, pts_[i], 0.0), safe_done_[i] = 1;
         return safe_[i];
@@ -248,6 +249,23 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         // what they can give: an edge's chain is built and searched only when its bound comes up,
         // so the edges the goal is reached without never cost anything (lazy A*; the bound is
         // below every key the edge's states get, so the order stays exact).
+        // The earliest arrival at vertex j, reached no earlier than lb, that can still gain
+        // something: in a safe interval of j not expanded yet, not reached by then already, and
+        // able to beat the plan in hand; infinity when there is none.
+        auto soonest_gain = [&](int32_t j, double lb, const std::vector<SafeInterval>& sj) {
+            double soonest = kInf;
+            for (size_t kk = 0; kk < sj.size(); ++kk) {
+                if (sj[kk].hi < lb) continue;
+                double t = std::max(lb, sj[kk].lo);
+                if (t + h(j) >= in.upper || t >= soonest) continue;
+                uint64_t state = key(j, static_cast<int32_t>(kk));
+                if (closed.count(state)) continue;
+                auto b = best.find(state);
+                if (b != best.end() && b->second <= t) continue;
+                soonest = t;
+            }
+            return soonest;
+        };
         using Entry = std::tuple<double, double, int32_t, int32_t, int32_t>;  // key, t, i, k, j
         std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
         uint64_t root = key(0, k0);
@@ -265,19 +283,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 // the plan in hand gains nothing from this edge. With none left the edge is
                 // dropped; else it waits behind the earliest it can give (which keeps the order
                 // exact), so an edge into a place a mover occupies for now costs nothing yet.
-                double lb = arrival + norm(g.at(j) - g.at(i)) / in.speed;
-                const auto& sj = g.safe(j);
-                double soonest = kInf;
-                for (size_t kk = 0; kk < sj.size(); ++kk) {
-                    if (sj[kk].hi < lb) continue;
-                    double t = std::max(lb, sj[kk].lo);
-                    if (t + h(j) >= in.upper || t >= soonest) continue;
-                    uint64_t state = key(j, static_cast<int32_t>(kk));
-                    if (closed.count(state)) continue;
-                    auto b = best.find(state);
-                    if (b != best.end() && b->second <= t) continue;
-                    soonest = t;
-                }
+                double soonest = soonest_gain(j, arrival + norm(g.at(j) - g.at(i)) / in.speed, g.safe(j));
                 if (soonest == kInf) continue;
                 if (double later = soonest + h(j); later > f + 1e-12 * (1 + f)) {
                     heap.push({later, arrival, i, k, j});
@@ -346,6 +352,12 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             for (int32_t nb : g.neighbours(i, deadline)) {
                 double lb = arrival + norm(g.at(nb) - g.at(i)) / in.speed;
                 if (lb + h(nb) >= in.upper) continue;
+                // Where nb's safe intervals are known already, the same test as when the edge
+                // comes up (it can only drop more by then).
+                if (const auto* known = g.known_safe(nb)) {
+                    lb = soonest_gain(nb, lb, *known);
+                    if (lb == kInf) continue;
+                }
                 heap.push({lb + h(nb), arrival, i, k, nb});
             }
         }
