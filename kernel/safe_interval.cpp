@@ -67,7 +67,6 @@ class Graph {
     size_t size() const { return pts_.size(); }
     V2 at(int32_t i) const { return pts_[i]; }
 
-    const std::vector<SafeInterval>* known_safe(int32_t i) const { return safe_done_[i] ? &safe_[i] : nullptr; }
     const std::vector<SafeInterval>& safe(int32_t i) {
         if (!safe_done_[i]) safe_[i] = standing_safe(movers_, pts_[i], 0.0), safe_done_[i] = 1;
         return safe_[i];
@@ -91,6 +90,13 @@ class Graph {
         if (i != 1) out.push_back(1);
         nearest(i, extra_grid_, kExtraNeighbours, out);
         nearest(i, trail_grid_, kTrailNeighbours, out);
+        // In the order of their edges' keys less the departure (|p - q| + |q - goal|): a state
+        // offers them one at a time behind a cursor instead of pushing them all.
+        std::vector<std::pair<double, int32_t>> keyed;
+        keyed.reserve(out.size());
+        for (int32_t v : out) keyed.push_back({norm(pts_[v] - p) + norm(pts_[v] - pts_[1]), v});
+        std::sort(keyed.begin(), keyed.end());
+        for (size_t q = 0; q < keyed.size(); ++q) out[q] = keyed[q].second;
         done_[i] = 1;
         return out;
     }
@@ -244,11 +250,6 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         std::unordered_map<uint64_t, Parent> parent;
         std::unordered_set<uint64_t> closed;
         std::unordered_set<uint64_t> blocked;  // edges a static obstacle cuts
-        // Entries are states (j < 0: vertex i in interval k, reached at `t`) or edges not yet
-        // evaluated (from state (i, k), expanded at `t`, to vertex j), keyed by a lower bound of
-        // what they can give: an edge's chain is built and searched only when its bound comes up,
-        // so the edges the goal is reached without never cost anything (lazy A*; the bound is
-        // below every key the edge's states get, so the order stays exact).
         // The earliest arrival at vertex j, reached no earlier than lb, that can still gain
         // something: in a safe interval of j not expanded yet, not reached by then already, and
         // able to beat the plan in hand; infinity when there is none.
@@ -266,16 +267,34 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             }
             return soonest;
         };
-        using Entry = std::tuple<double, double, int32_t, int32_t, int32_t>;  // key, t, i, k, j
+        // Entries are states (j < 0, pos < 0: vertex i in interval k, reached at `t`) or edges not
+        // yet evaluated (from state (i, k), expanded at `t`): vertex j, or the neighbour at `pos`
+        // of i's list with the next ones behind it. They are keyed by a lower bound of what they
+        // can give: an edge's chain is built and searched only when its bound comes up, so the
+        // edges the goal is reached without never cost anything (lazy A*; the bound is below
+        // every key the edge's states get, so the order stays exact).
+        using Entry = std::tuple<double, double, int32_t, int32_t, int32_t, int32_t>;  // key, t, i, k, j, pos
         std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
+        // The edge from state (i, k), expanded at t, to i's neighbour at pos, if it can beat `upper`.
+        auto offer = [&](int32_t i, int32_t k, double t, int32_t pos) {
+            const std::vector<int32_t>& nbrs = g.neighbours(i, deadline);
+            if (pos >= static_cast<int32_t>(nbrs.size())) return;
+            int32_t nb = nbrs[pos];
+            double f = t + norm(g.at(nb) - g.at(i)) / in.speed + h(nb);
+            if (f < in.upper) heap.push({f, t, i, k, -1, pos});  // the rest come later still
+        };
         uint64_t root = key(0, k0);
         best[root] = 0.0;
-        heap.push({h(0), 0.0, 0, k0, -1});
+        heap.push({h(0), 0.0, 0, k0, -1, -1});
         while (!heap.empty()) {
             if (deadline.expired()) throw Expired{};
-            auto [f, arrival, i, k, j] = heap.top();
+            auto [f, arrival, i, k, j, pos] = heap.top();
             heap.pop();
             uint64_t here = key(i, k);
+            if (pos >= 0) {
+                j = g.neighbours(i, deadline)[pos];
+                offer(i, k, arrival, pos + 1);
+            }
             if (j >= 0) {
                 // Evaluate edge i -> j from state (i, k), left no earlier than `arrival`. It
                 // arrives no earlier than lb, and in j's safe interval kk no earlier than its
@@ -286,7 +305,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 double soonest = soonest_gain(j, arrival + norm(g.at(j) - g.at(i)) / in.speed, g.safe(j));
                 if (soonest == kInf) continue;
                 if (double later = soonest + h(j); later > f + 1e-12 * (1 + f)) {
-                    heap.push({later, arrival, i, k, j});
+                    heap.push({later, arrival, i, k, j, -1});
                     continue;
                 }
                 auto found = chain_of.find(key(i, j));
@@ -321,7 +340,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                     if (t + h(j) >= in.upper) continue;
                     best[state] = t;
                     parent[state] = {here, c, sid, lab};
-                    heap.push({t + h(j), t, j, static_cast<int32_t>(kk), -1});
+                    heap.push({t + h(j), t, j, static_cast<int32_t>(kk), -1, -1});
                     used = true;
                 }
                 if (used) searches.push_back(std::move(search));
@@ -349,17 +368,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 res.chains = chains.size();
                 return res;
             }
-            for (int32_t nb : g.neighbours(i, deadline)) {
-                double lb = arrival + norm(g.at(nb) - g.at(i)) / in.speed;
-                if (lb + h(nb) >= in.upper) continue;
-                // Where nb's safe intervals are known already, the same test as when the edge
-                // comes up (it can only drop more by then).
-                if (const auto* known = g.known_safe(nb)) {
-                    lb = soonest_gain(nb, lb, *known);
-                    if (lb == kInf) continue;
-                }
-                heap.push({lb + h(nb), arrival, i, k, nb});
-            }
+            offer(i, k, arrival, 0);
         }
         res.status = TimedSearchResult::no_path;
         res.chains = chains.size();
