@@ -620,10 +620,10 @@ class _Planner:
         )
         env = dataclasses.replace(self.fleet.environment(r), obstacles=base)
         goal = np.asarray(r.goal, dtype=np.float64)
-        blame = max(
-            before,
-            key=lambda hp: last_visit(self.rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0],
-        )[0].id
+        def passes_last(hp: tuple[FleetRobot, Plan]) -> float:
+            return last_visit(self.rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0]
+
+        blame = max(before, key=passes_last)[0].id
         places: list[Point] = ([r.start] if math.isfinite(not_before) else []) + spots
         for spot in places:
             if spot == r.start:
