@@ -393,8 +393,8 @@ def test_random_dynamic_scenes_get_valid_plans_and_no_false_no_path(env: Environ
 
 @pytest.mark.xfail(
     strict=True,
-    reason="planner findings 2 and 3 (see test_finding): visibility arrives later than the "
-    "reference (by 0.42 s on one of these scenes) or than direction",
+    reason="planner findings 2-5 (see test_finding): visibility arrives later than the reference "
+    "(by 0.42 s on one of these scenes) or than direction",
 )
 @RANDOM
 @seed(SEED)
@@ -409,73 +409,129 @@ def test_random_dynamic_scenes_arrive_no_later_than_the_reference_and_the_paper(
 # --- what the random scenes found (issue 11) -----------------------------------------------------
 
 WORKSPACE_DOC = {"min": [0.0, 0.0], "max": [10.0, 10.0]}
-FINDINGS: dict[str, dict[str, Any]] = {
-    # 1. A concave mover drives onto the straight line and parks there for good: a plan round it
-    #    exists (direction and the reference find one; so does planner.verify of the path round the
-    #    bounds' corners at rest), but visibility says no_path. Its convex hull plans fine. The
-    #    hexagon's 4 convex pieces give 13 regions on the line, each its own group, so ~15 distinct
-    #    side-step instants: the ~13 corners of the near side at those instants crowd the corners of
-    #    the far side out of the kExtraNeighbours = 12 nearest side-step points each expansion is
-    #    offered (kernel/safe_interval.cpp), and no route round the mover is in the graph.
-    "no-path-round-a-parked-concave-mover": {
-        "robot": {"radius": 0.2, "clearance": 0.0, "speed": 0.5},
-        "start": [1.0, 3.0],
-        "goal": [9.0, 3.0],
-        "workspace": WORKSPACE_DOC,
-        "obstacles": [
-            {
-                "id": "parker",
-                "shape": {
-                    "type": "polygon",
-                    "points": [[5.5, 6.5], [4.75, 6.3], [4.5, 5.8], [5.0, 5.5], [5.6, 5.5], [5.5, 5.9]],
-                },
-                "motion": {"velocity": [0.0, -1.0], "until": 3.0},
-            }
-        ],
-    },
+FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
+    # Findings 1-3 have one cause: each expansion of the safe-interval search is offered only the
+    # kExtraNeighbours = 12 nearest side-step points (kernel/safe_interval.cpp). Side-step points are
+    # the corners of a mover's bounds at the instants of each group of regions on the static path,
+    # so a mover with many groups (a concave one: a group per convex piece and per corner disc)
+    # gives many copies of the near corners at nearby instants, and they crowd out the far corners —
+    # the ones a plan round the mover needs. In a scratch build with kExtraNeighbours = 96 (nothing
+    # else changed) all three pass, as do 25 of the soak's 37 failing scenes.
+    #
+    # 1. A concave hexagon drives onto the straight line and parks there for good. A plan round it
+    #    exists (direction and the reference find one, and planner.verify accepts the path round its
+    #    bounds' corners at rest, 16.30 s), but visibility says no_path; its convex hull plans fine.
+    #    Its 13 regions on the line give ~15 instants: ~13 copies of the near-side corners, all on
+    #    x = 4.3, within 0.7 m of each other.
+    "no-path-round-a-parked-concave-mover": (
+        "c",
+        {
+            "robot": {"radius": 0.2, "clearance": 0.0, "speed": 0.5},
+            "start": [1.0, 3.0],
+            "goal": [9.0, 3.0],
+            "workspace": WORKSPACE_DOC,
+            "obstacles": [
+                {
+                    "id": "parker",
+                    "shape": {
+                        "type": "polygon",
+                        "points": [[5.5, 6.5], [4.75, 6.3], [4.5, 5.8], [5.0, 5.5], [5.6, 5.5], [5.5, 5.9]],
+                    },
+                    "motion": {"velocity": [0.0, -1.0], "until": 3.0},
+                }
+            ],
+        },
+    ),
     # 2. Two never-stopping discs: visibility drives straight and waits 0.38 s for the one near the
     #    goal (8.23 s, proven_earliest = 1); the reference's lattice path bends behind it without
-    #    waiting (8.10 s). Earliest over the graph is not earliest: the graph has no vertex there.
-    "later-than-the-reference-behind-a-cruiser": {
-        "robot": {"radius": 0.25, "clearance": 0.0, "speed": 1.0},
-        "start": [4.0, 2.0],
-        "goal": [9.0, 7.8],
-        "workspace": WORKSPACE_DOC,
-        "obstacles": [
-            {
-                "id": "cruiser",
-                "shape": {"type": "circle", "center": [6.25, 8.0], "radius": 0.2},
-                "motion": {"velocity": [0.36, -0.105]},
-            },
-            {
-                "id": "cruiser-1",
-                "shape": {"type": "circle", "center": [1.0, 1.0], "radius": 0.5},
-                "motion": {"velocity": [0.97, 0.25]},
-            },
-        ],
-    },
+    #    waiting (8.10 s). With the larger cap visibility arrives at 7.76 s.
+    "later-than-the-reference-behind-a-cruiser": (
+        "d",
+        {
+            "robot": {"radius": 0.25, "clearance": 0.0, "speed": 1.0},
+            "start": [4.0, 2.0],
+            "goal": [9.0, 7.8],
+            "workspace": WORKSPACE_DOC,
+            "obstacles": [
+                {
+                    "id": "cruiser",
+                    "shape": {"type": "circle", "center": [6.25, 8.0], "radius": 0.2},
+                    "motion": {"velocity": [0.36, -0.105]},
+                },
+                {
+                    "id": "cruiser-1",
+                    "shape": {"type": "circle", "center": [1.0, 1.0], "radius": 0.5},
+                    "motion": {"velocity": [0.97, 0.25]},
+                },
+            ],
+        },
+    ),
     # 3. A box drives right and parks for good beside the goal: direction drives straight to the
     #    parked box's corner (15.16 s); visibility bends at a corner of an earlier instant first
-    #    (15.27 s): the corner at rest ranks ~21st of the side-step points by distance from the
-    #    start, so the start is never offered it (as in finding 1).
-    "later-than-direction-beside-a-parked-box": {
-        "robot": {"radius": 0.17, "clearance": 0.0, "speed": 0.5},
-        "start": [3.28, 3.65],
-        "goal": [9.37, 7.83],
-        "workspace": WORKSPACE_DOC,
-        "obstacles": [
-            {
-                "id": "cart",
-                "shape": {"type": "rectangle", "min": [5.54, 7.25], "max": [6.68, 8.58]},
-                "motion": {"trajectory": [[6.11, 7.915, 0.0], [8.41, 7.915, 6.85]]},
-            }
-        ],
-    },
-}
-FINDING_PROPERTY = {
-    "no-path-round-a-parked-concave-mover": "c",
-    "later-than-the-reference-behind-a-cruiser": "d",
-    "later-than-direction-beside-a-parked-box": "f",
+    #    (15.27 s): the corner at rest is ~21st of the side-step points by distance from the start.
+    "later-than-direction-beside-a-parked-box": (
+        "f",
+        {
+            "robot": {"radius": 0.17, "clearance": 0.0, "speed": 0.5},
+            "start": [3.28, 3.65],
+            "goal": [9.37, 7.83],
+            "workspace": WORKSPACE_DOC,
+            "obstacles": [
+                {
+                    "id": "cart",
+                    "shape": {"type": "rectangle", "min": [5.54, 7.25], "max": [6.68, 8.58]},
+                    "motion": {"trajectory": [[6.11, 7.915, 0.0], [8.41, 7.915, 6.85]]},
+                }
+            ],
+        },
+    ),
+    # Findings 4-5 stay with both caps raised (kExtraNeighbours = 96, kTrailNeighbours = 64): the
+    # graph's vertices (bounds' corners at chosen instants) miss the better place. Earliest over
+    # the graph, which is what proven_earliest = 1 claims, not earliest.
+    #
+    # 4. A box sits on the goal until 18.7 s and leaves: visibility waits at a corner of its bounds,
+    #    0.83 m from the goal (20.51 s); the reference waits nearer (20.20 s).
+    "later-than-the-reference-waiting-for-the-goal": (
+        "d",
+        {
+            "robot": {"radius": 0.205, "clearance": 0.071, "speed": 0.5},
+            "start": [6.793, 8.729],
+            "goal": [0.5, 6.296],
+            "workspace": WORKSPACE_DOC,
+            "obstacles": [
+                {
+                    "id": "sitter",
+                    "shape": {"type": "rectangle", "min": [5.085, 1.526], "max": [6.165, 1.926]},
+                    "motion": {
+                        "trajectory": [
+                            [5.625, 1.726, 0.0],
+                            [0.5, 6.296, 9.929],
+                            [0.5, 6.296, 18.744],
+                            [4.425, 3.511, 25.703],
+                        ]
+                    },
+                }
+            ],
+        },
+    ),
+    # 5. A disc crosses the line and never stops: visibility passes behind it by a corner of its
+    #    bounds (4.21 s); the reference's tighter turn arrives at 4.07 s.
+    "later-than-the-reference-behind-a-disc": (
+        "d",
+        {
+            "robot": {"radius": 0.3, "clearance": 0.1, "speed": 1.2},
+            "start": [1.9, 4.4],
+            "goal": [1.1, 8.6],
+            "workspace": WORKSPACE_DOC,
+            "obstacles": [
+                {
+                    "id": "cruiser",
+                    "shape": {"type": "circle", "center": [0.5, 6.2], "radius": 0.7},
+                    "motion": {"velocity": [0.4, 0.0]},
+                }
+            ],
+        },
+    ),
 }
 
 
@@ -487,12 +543,13 @@ FINDING_PROPERTY = {
     ],
 )
 def test_finding(name: str) -> None:
-    """Each finding breaks its property today (strict xfail: fixed, it passes and must be unmarked).
-    The reference and the verifier agree that the better plan is there."""
-    out = check_scene(load_scene(FINDINGS[name]))
+    """Each finding breaks its property today (strict xfail: once fixed it passes, and the mark
+    must go). The reference and the verifier agree that the better plan is there."""
+    letter, doc = FINDINGS[name]
+    out = check_scene(load_scene(doc))
     assert out.reference is not None
-    assert not out.broken("ab")  # whatever the planners answer is valid and typed
-    assert not out.broken(FINDING_PROPERTY[name]), out.report()
+    assert not out.broken("abe")  # whatever the planners answer is typed and valid
+    assert not out.broken(letter), out.report()
 
 
 # --- hand-made scenes ----------------------------------------------------------------------------
