@@ -18,8 +18,9 @@ timed trajectories — these must hold:
 
 :func:`check_scene` records which of them a scene breaks. Two random tests share their scenes (a
 seed, no shrinking, each scene planned once): (a), (b), (c), (e) must hold; (d) and (f) are broken
-on some of them today — the planner findings pinned below as strict expected failures, each a
-minimal scene file, so that a fix shows (the marks must then go). ``python -m
+on some scenes today, so that test reports (an expected failure, not strict); the planner findings
+are pinned below as strict expected failures, each a minimal scene file, so that a fix shows (the
+marks must then go). ``python -m
 tests.planner.timed_reference_soak`` runs the same check on many more scenes than a test run can
 afford.
 """
@@ -376,7 +377,9 @@ RANDOM = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much],
 )
 SEED = 20_11
-"""Both random tests draw the same scenes (and :func:`outcome` plans each once): reproducible."""
+"""Both random tests draw the same scenes (and :func:`outcome` plans each once). Reproducible for one
+selection of tests: Hypothesis also draws literal constants of the modules loaded, so a run of this
+file alone and of the whole suite see different scenes. A failure prints its scene file."""
 
 
 @RANDOM
@@ -392,7 +395,10 @@ def test_random_dynamic_scenes_get_valid_plans_and_no_false_no_path(env: Environ
 
 
 @pytest.mark.xfail(
-    strict=True,
+    # Not strict: Hypothesis mixes literal constants of the loaded modules into what it draws, so the
+    # seed gives other scenes in a run of this file than in the whole suite (which, today, happen to
+    # pass). The findings below are the strict record; this one reports.
+    strict=False,
     reason="planner findings 2-5 (see test_finding): visibility arrives later than the reference "
     "(by 0.42 s on one of these scenes) or than direction",
 )
