@@ -558,6 +558,59 @@ def test_finding(name: str) -> None:
     assert not out.broken(letter), out.report()
 
 
+def _creeper(goal: list[float], centre: list[float]) -> dict[str, Any]:
+    """A disc of radius 1 on or beside the goal, creeping at 1.1e-308 m/s and never stopping."""
+    return {
+        "robot": {"radius": 0.25, "clearance": 0.0, "speed": 1.0},
+        "start": [1.0, 1.0],
+        "goal": goal,
+        "obstacles": [
+            {
+                "id": "m0",
+                "shape": {"type": "circle", "center": centre, "radius": 1.0},
+                "motion": {"velocity": [0.0, 1.1125369292536007e-308]},
+            }
+        ],
+    }
+
+
+@pytest.mark.parametrize(
+    "name, doc",
+    [
+        # 6. The disc covers the goal: direction waits until t = 1.1e308 s, where adding the last
+        #    1.25 m's 1.25 s no longer changes the time, and returns a plan that moves 1.25 m in
+        #    zero time (planner.verify: "teleport"). Visibility treats the creep as resting (its
+        #    kStill) and says no_path. Found by test_properties' random scenes in a full run.
+        pytest.param(
+            "teleports-after-waiting-1e308-s",
+            _creeper([3.0, 1.0], [3.0, 1.0]),
+            marks=pytest.mark.xfail(strict=True, reason="planner finding: direction's plan teleports"),
+        ),
+        # 7. The disc beside the goal: waiting._line_intersection overflows (a RuntimeWarning, an
+        #    error where warnings are; the answer is no_path either way).
+        pytest.param(
+            "overflows-in-the-waiting-concept",
+            _creeper([1.0, 2.0], [1.0, 3.0]),
+            marks=pytest.mark.xfail(strict=True, reason="planner finding: overflow in waiting.py"),
+        ),
+    ],
+)
+def test_finding_direction_among_creeping_movers(name: str, doc: dict[str, Any]) -> None:
+    """(a), (b) for the paper's planner: a typed error or a valid plan, with warnings as errors
+    (as the test run has them), for a mover that creeps at the smallest normal speeds."""
+    import warnings
+
+    env = load_scene(doc)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            got = planner.plan(env, algorithm="direction", time_budget=None)
+        except planner.PlannerError:
+            return
+    report = planner.verify(env, got)
+    assert report.ok, [v.message for v in report.violations]
+
+
 # --- hand-made scenes ----------------------------------------------------------------------------
 
 
