@@ -491,6 +491,53 @@ FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
             ],
         },
     ),
+    # 3b. Finding 1's crowding where a plan survives: a concave heptagon parks for good on the
+    #    path; visibility arrives at 18.19 s, direction at 8.36 s, the reference at 6.32 s, the
+    #    same planner with kExtraNeighbours = 96 at 5.99 s.
+    "three-times-later-round-a-parked-concave-mover": (
+        "d",
+        {
+            "robot": {
+                "radius": 0.10000000000000002,
+                "clearance": 0.01655273418862331,
+                "speed": 0.5722489921151648,
+            },
+            "start": [2.104982335749785, 5.0],
+            "goal": [3.7210311804852565, 2.042018960129043],
+            "obstacles": [
+                {
+                    "id": "post",
+                    "shape": {
+                        "type": "circle",
+                        "center": [7.917447786995266, 5.672311298736651],
+                        "radius": 0.5796589361080349,
+                    },
+                },
+                {
+                    "id": "parker",
+                    "shape": {
+                        "type": "polygon",
+                        "points": [
+                            [6.76759558116988, 6.095655739732999],
+                            [6.294302415142366, 5.741614994414466],
+                            [5.9440551818477, 5.652916447360071],
+                            [5.9346860363923515, 5.294041752044536],
+                            [6.335878934841736, 5.167286142088799],
+                            [6.739838183910259, 4.797713690780128],
+                            [6.884160524079438, 5.463501929976711],
+                        ],
+                    },
+                    "motion": {
+                        "trajectory": [
+                            [6.4822239511524025, 5.46074916850528, 0.0],
+                            [2.8205294727618893, 3.6902779137457262, 3.487055787586141],
+                        ]
+                    },
+                },
+            ],
+            "workspace": {"min": [0.0, 0.0], "max": [10.0, 10.0]},
+        },
+    ),
     # Findings 4-5 stay with both caps raised (kExtraNeighbours = 96, kTrailNeighbours = 64): the
     # graph's vertices (bounds' corners at chosen instants) miss the better place. Earliest over
     # the graph, which is what proven_earliest = 1 claims, not earliest.
