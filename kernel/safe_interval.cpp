@@ -13,9 +13,11 @@ namespace detour {
 namespace {
 
 // Side-step points offered to each expansion: the nearest ones (offering all would build a chain
-// per side-step point at every expansion).
-constexpr size_t kExtraNeighbours = 12;
-constexpr size_t kTrailNeighbours = 4;
+// per side-step point at every expansion). Twelve and four were too few: the random scenes of
+// tests/planner/test_timed_reference.py found plans up to 3x later than a brute-force reference,
+// and a false no_path, round concave movers whose many regions give many near corners.
+constexpr size_t kExtraNeighbours = 32;
+constexpr size_t kTrailNeighbours = 12;
 // Side-step points closer than this fraction of the safety distance to one already in the graph
 // are not added (see Graph): on the shared and generated scenes this drops up to half of them
 // with the same arrivals, and the nearest neighbours offered are no longer crowded by copies.
@@ -131,7 +133,7 @@ class Graph {
     // `out`: rings of cells round i's cell, until the next ring cannot hold a nearer one.
     void nearest(int32_t i, const Grid& g, size_t count, std::vector<int32_t>& out) const {
         if (g.items.empty()) return;
-        // Insertion into a short sorted list: count is a dozen.
+        // Insertion into a short sorted list: count is a few dozen.
         std::pair<double, int32_t> best[kExtraNeighbours > kTrailNeighbours ? kExtraNeighbours : kTrailNeighbours];
         count = std::min(count, sizeof(best) / sizeof(best[0]));
         size_t kept = 0;

@@ -76,6 +76,12 @@ def moving_boxes(env: Environment) -> list[MovingBox]:
     return out
 
 
+STILL = 1e-15
+"""m/s below which a mover stands still, as the compiled timing layer reads it (``kStill`` in
+``kernel/moving.cpp``): within the planning horizon (1e7 s) it moves less than 1e-8 m, while the
+paper's steps divide by its speed (a speed of 1e-308 m/s made a wait of 1e308 s)."""
+
+
 def _line_intersection(p: Array, r: Array, q: Array, s: Array) -> tuple[float, float] | None:
     """Parameters ``(t, u)`` with ``p + t r == q + u s``, or ``None`` for parallel lines."""
     denom = r[0] * s[1] - r[1] * s[0]
@@ -155,7 +161,7 @@ def relevant_wait(
     for piece in traj.pieces(t_s):
         w = piece.velocity
         v = float(np.hypot(*w))
-        if v == 0.0:
+        if v < STILL:  # standing (or creeping too slowly to matter, as the kernel reads it)
             continue
         start = ref0 + piece.offset
         hit = _line_intersection(s, r, start, w)  # step 2 (u: time after the piece's start)

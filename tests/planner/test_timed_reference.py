@@ -416,13 +416,14 @@ def test_random_dynamic_scenes_arrive_no_later_than_the_reference_and_the_paper(
 
 WORKSPACE_DOC = {"min": [0.0, 0.0], "max": [10.0, 10.0]}
 FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
-    # Findings 1-3 have one cause: each expansion of the safe-interval search is offered only the
+    # Findings 1-4 had one cause: each expansion of the safe-interval search was offered only the
     # kExtraNeighbours = 12 nearest side-step points (kernel/safe_interval.cpp). Side-step points are
     # the corners of a mover's bounds at the instants of each group of regions on the static path,
     # so a mover with many groups (a concave one: a group per convex piece and per corner disc)
     # gives many copies of the near corners at nearby instants, and they crowd out the far corners —
-    # the ones a plan round the mover needs. In a scratch build with kExtraNeighbours = 96 (nothing
-    # else changed) all three pass, as do 25 of the soak's 37 failing scenes.
+    # the ones a plan round the mover needs. Fixed: near-coincident side-step points are merged
+    # and 32 side-step and 12 trail points are offered; they are regression tests now. 5 and 6
+    # remain: gaps of the graph's vertices, not false claims (the plan is the earliest over it).
     #
     # 1. A concave hexagon drives onto the straight line and parks there for good. A plan round it
     #    exists (direction and the reference find one, and planner.verify accepts the path round its
@@ -588,16 +589,22 @@ FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 
+OPEN_FINDINGS = {"later-than-the-reference-waiting-for-the-goal", "later-than-the-reference-behind-a-disc"}
+"""Findings that still break their property (strict xfail: once fixed they pass, and must leave)."""
+
+
 @pytest.mark.parametrize(
     "name",
     [
         pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=f"planner finding: {name}"))
+        if name in OPEN_FINDINGS
+        else name
         for name in FINDINGS
     ],
 )
 def test_finding(name: str) -> None:
-    """Each finding breaks its property today (strict xfail: once fixed it passes, and the mark
-    must go). The reference and the verifier agree that the better plan is there."""
+    """Each finding's property holds (the open ones are strict xfails). The reference and the
+    verifier agree that the better plan is there."""
     letter, doc = FINDINGS[name]
     out = check_scene(load_scene(doc))
     assert out.reference is not None
@@ -624,22 +631,15 @@ def _creeper(goal: list[float], centre: list[float]) -> dict[str, Any]:
 @pytest.mark.parametrize(
     "name, doc",
     [
-        # 6. The disc covers the goal: direction waits until t = 1.1e308 s, where adding the last
-        #    1.25 m's 1.25 s no longer changes the time, and returns a plan that moves 1.25 m in
+        # 6. The disc covers the goal: direction waited until t = 1.1e308 s, where adding the last
+        #    1.25 m's 1.25 s no longer changes the time, and returned a plan that moves 1.25 m in
         #    zero time (planner.verify: "teleport"). Visibility treats the creep as resting (its
         #    kStill) and says no_path. Found by test_properties' random scenes in a full run.
-        pytest.param(
-            "teleports-after-waiting-1e308-s",
-            _creeper([3.0, 1.0], [3.0, 1.0]),
-            marks=pytest.mark.xfail(strict=True, reason="planner finding: direction's plan teleports"),
-        ),
-        # 7. The disc beside the goal: waiting._line_intersection overflows (a RuntimeWarning, an
-        #    error where warnings are; the answer is no_path either way).
-        pytest.param(
-            "overflows-in-the-waiting-concept",
-            _creeper([1.0, 2.0], [1.0, 3.0]),
-            marks=pytest.mark.xfail(strict=True, reason="planner finding: overflow in waiting.py"),
-        ),
+        #    Fixed: the waiting concept reads such a creep as standing too (waiting.STILL).
+        pytest.param("teleports-after-waiting-1e308-s", _creeper([3.0, 1.0], [3.0, 1.0])),
+        # 7. The disc beside the goal: waiting._line_intersection overflowed (a RuntimeWarning, an
+        #    error where warnings are). Fixed likewise.
+        pytest.param("overflows-in-the-waiting-concept", _creeper([1.0, 2.0], [1.0, 3.0])),
     ],
 )
 def test_finding_direction_among_creeping_movers(name: str, doc: dict[str, Any]) -> None:
