@@ -34,6 +34,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import pydantic_core
 import zenoh
 
 from schemas.environment import PlanRequest, dump_request
@@ -113,9 +114,23 @@ def _budget_seconds(environment: Environment) -> float:
     return 0.0
 
 
+def _loads(data: bytes) -> Any:
+    """The JSON value of ``data``, exactly as :func:`json.loads` gives it, about four times faster.
+
+    pydantic-core's parser reads a plan's floats to the same values (an answer is mostly floats:
+    the standard library took 0.6 ms of a paper-static round trip's 3 ms to read its 17 KB); what
+    it refuses (a byte-order mark, a lone surrogate escape, junk) goes to :func:`json.loads`, so
+    every payload is read, or refused with :class:`ValueError`, as before.
+    """
+    try:
+        return pydantic_core.from_json(data)
+    except ValueError:
+        return json.loads(data)
+
+
 def _document(payload: zenoh.ZBytes) -> dict[str, Any] | None:
     try:
-        value = json.loads(payload.to_bytes())
+        value = _loads(payload.to_bytes())
     except ValueError:
         return None
     return value if isinstance(value, dict) and "status" in value else None
