@@ -19,12 +19,13 @@ import functools
 import hmac
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Any
 
 import anyio.to_thread
 from fastapi import APIRouter, Depends, Request, Response
 from fastapi.openapi.models import Example
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from starlette.requests import HTTPConnection
 
 from schemas.environment import BatchRequest
 from schemas.plan import BatchDocument, HealthDocument, PlanResponse, ReadyDocument
@@ -80,19 +81,33 @@ def document_response(
     return Response(core.dump_document(document), status, headers, media_type="application/json")
 
 
-_bearer = HTTPBearer(auto_error=False, description="the server's DETOUR_API_TOKEN, where it has one")
+class _BearerToken(HTTPBearer):
+    """The ``/v1`` routes' guard: refuse a request without the configured bearer token (compared in
+    constant time); without a configured token, let every request through.
+
+    One dependency that *is* the security scheme (FastAPI documents it in OpenAPI as the plain
+    ``HTTPBearer`` it replaces), rather than a function depending on an ``HTTPBearer``: FastAPI
+    solves dependencies on every request, and the second level cost about 0.04 ms of the 0.4 ms the
+    framework takes per ``POST /v1/plan`` in process.
+    """
+
+    async def __call__(self, request: HTTPConnection) -> HTTPAuthorizationCredentials | None:
+        token = request.app.state.detour.settings.api_token
+        if token is None:
+            return None
+        credentials = await super().__call__(request)  # None when missing or not "Bearer ..."
+        given = credentials.credentials if credentials is not None else ""
+        if not hmac.compare_digest(given.encode(), token.get_secret_value().encode()):
+            raise Unauthorized("this server needs 'Authorization: Bearer <token>'")
+        return credentials
 
 
-async def require_token(
-    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
-) -> None:
-    """Refuse a ``/v1`` request without the configured bearer token (compared in constant time)."""
-    token = service_state(request).settings.api_token
-    if token is None:
-        return
-    given = credentials.credentials if credentials is not None else ""
-    if not hmac.compare_digest(given.encode(), token.get_secret_value().encode()):
-        raise Unauthorized("this server needs 'Authorization: Bearer <token>'")
+require_token = _BearerToken(
+    scheme_name="HTTPBearer",
+    auto_error=False,
+    description="the server's DETOUR_API_TOKEN, where it has one",
+)
+"""The dependency of every ``/v1`` router (see :class:`_BearerToken`)."""
 
 
 def request_body(model: str, examples: Mapping[str, Example] | None = None) -> dict[str, Any]:
