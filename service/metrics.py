@@ -10,6 +10,7 @@ reports the sum over all of them through prometheus-client's multiprocess collec
 from __future__ import annotations
 
 import os
+from typing import Any
 
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
@@ -91,11 +92,40 @@ class Metrics:
         # process_* (CPU, resident memory, open files, start time) of the process that answers the
         # scrape: under several workers, of the worker that answered
         ProcessCollector(registry=self._exposition)
+        # Each metric's children by label values, looked up once: prometheus-client's labels()
+        # validates and locks on every call (5-7 us, against 2 us for the increment itself). The
+        # label values are bounded sets (route templates, statuses, algorithms, error codes).
+        self._children: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 
     def planned(self, algorithm: str, seconds: float, code: str) -> None:
         """Record one planner call."""
-        self.plan_seconds.labels(algorithm).observe(seconds)
-        self.plans.labels(algorithm, code).inc()
+        key = ("plan", algorithm, code)
+        children = self._children.get(key)
+        if children is None:
+            children = (self.plan_seconds.labels(algorithm), self.plans.labels(algorithm, code))
+            self._children[key] = children
+        children[0].observe(seconds)
+        children[1].inc()
+
+    def http_request(self, endpoint: str, status: int, seconds: float) -> None:
+        """Record one HTTP request: its count and duration by route template and status."""
+        key = ("http", endpoint, status)
+        children = self._children.get(key)
+        if children is None:
+            labels = (endpoint, str(status))
+            children = (self.requests.labels(*labels), self.request_seconds.labels(*labels))
+            self._children[key] = children
+        children[0].inc()
+        children[1].observe(seconds)
+
+    def zenoh_request(self, path: str, status: int) -> None:
+        """Record one Zenoh request by path (``query`` or ``pubsub``) and its answer's status."""
+        key = ("zenoh", path, status)
+        children = self._children.get(key)
+        if children is None:
+            children = (self.zenoh_requests.labels(path, str(status)),)
+            self._children[key] = children
+        children[0].inc()
 
     def render(self) -> bytes:
         """The Prometheus text exposition of every worker's metrics."""

@@ -140,8 +140,7 @@ class ServiceMiddleware:
     def _record(self, scope: Scope, status: int, seconds: float) -> None:
         route = scope.get("route")
         endpoint = getattr(route, "path", None) or "unmatched"
-        self.metrics.requests.labels(endpoint, str(status)).inc()
-        self.metrics.request_seconds.labels(endpoint, str(status)).observe(seconds)
+        self.metrics.http_request(endpoint, status, seconds)
         if not logger.isEnabledFor(logging.INFO):  # the record's fields cost more than the check
             return
         state: dict[str, Any] = scope.get("state") or {}

@@ -414,4 +414,4 @@ class ZenohAdapter:
         except Exception:  # e.g. the session closed under us; the requester will retry elsewhere
             logger.warning("could not send a Zenoh answer", exc_info=True)
         if self.metrics is not None:
-            self.metrics.zenoh_requests.labels(job.path, str(result.status)).inc()
+            self.metrics.zenoh_request(job.path, result.status)
