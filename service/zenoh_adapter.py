@@ -167,6 +167,7 @@ class ZenohAdapter:
         self._threads: list[threading.Thread] = []
         self._stopping = threading.Event()
         self._supervisor = threading.Lock()  # one thread at a time withdraws the replica
+        self._ended = 0  # planning threads that ended unasked (under the supervisor's lock)
         self._withdrawn = False  # set when the last planning thread ended unasked
 
     # --- life cycle ---------------------------------------------------------------------------
@@ -366,9 +367,12 @@ class ZenohAdapter:
         through it ``/readyz``, say the replica cannot answer.
         """
         with self._supervisor:
-            alive = [t for t in self._threads if t.is_alive() and t is not threading.current_thread()]
-            logger.error("a Zenoh planning thread ended; %d left", len(alive))
-            if alive or self.state != "ok":
+            # Counted, not taken from is_alive(): a thread that has ended its loop is still alive
+            # while it runs this, so two threads ending together would each see the other alive.
+            self._ended += 1
+            left = len(self._threads) - self._ended
+            logger.error("a Zenoh planning thread ended; %d left", left)
+            if left > 0 or self.state != "ok":
                 return
             self.state = "unavailable (no planning thread)"
             self._withdrawn = True
