@@ -39,10 +39,12 @@ class Graph {
         std::unordered_map<uint64_t, std::vector<int32_t>> cells;
         auto add = [&](V2 q) {
             double fx = std::floor(q.x / merge), fy = std::floor(q.y / merge);
-            if (!(std::fabs(fx) < 1e9 && std::fabs(fy) < 1e9)) return;
-            int64_t cx = static_cast<int64_t>(fx), cy = static_cast<int64_t>(fy);
+            // Cells are hashed from 32-bit indices: a point beyond that many cells (or not finite)
+            // is kept unmerged rather than dropped.
+            bool hashed = std::fabs(fx) < 1e9 && std::fabs(fy) < 1e9;
+            int64_t cx = hashed ? static_cast<int64_t>(fx) : 0, cy = hashed ? static_cast<int64_t>(fy) : 0;
             auto cell = [](int64_t x, int64_t y) { return (static_cast<uint64_t>(x) << 32) ^ static_cast<uint32_t>(y); };
-            for (int64_t dx = -1; dx <= 1; ++dx)
+            for (int64_t dx = -1; hashed && dx <= 1; ++dx)
                 for (int64_t dy = -1; dy <= 1; ++dy) {
                     auto hit = cells.find(cell(cx + dx, cy + dy));
                     if (hit == cells.end()) continue;
@@ -50,7 +52,7 @@ class Graph {
                         if (norm(pts_[v] - q) < merge) return;
                 }
             if (!map.point_free(q, scratch_)) return;
-            cells[cell(cx, cy)].push_back(static_cast<int32_t>(pts_.size()));
+            if (hashed) cells[cell(cx, cy)].push_back(static_cast<int32_t>(pts_.size()));
             pts_.push_back(q);
         };
         for (V2 q : in.extra) add(q);

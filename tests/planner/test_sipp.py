@@ -97,6 +97,25 @@ def test_it_goes_round_an_obstacle_that_parks_on_the_static_path() -> None:
     assert len(rows) > 2 and np.abs(rows[:, 1] - env.start[1]).max() > 0.5  # it left the line
 
 
+def test_a_point_robot_far_from_the_map_centre_goes_round_a_parked_obstacle() -> None:
+    """Side-step points are merged on a grid of cells of ten tolerances for a point robot; 4 km
+    from the centre of a 10 km map that is billions of cells, beyond what the grid hashes. Such a
+    point must be kept (unmerged), not dropped: it is the only way round a disc that parks on the
+    line for good, with no static obstacle to wrap."""
+    robot = planner.Robot(radius=0.0, clearance=0.0, speed=1.0)
+    parked = planner.Obstacle(
+        "cart",
+        planner.Circle((9000.0, 5100.0), 5.0),
+        planner.Trajectory.from_velocity((0.0, -10.0), until=10.0),  # on the line from t = 10 s
+    )
+    env = planner.Environment(
+        robot, (100.0, 5000.0), (9900.0, 5000.0), (parked,), planner.Workspace(0.0, 0.0, 10000.0, 10000.0)
+    )
+    got = planner.plan(env, time_budget=None)
+    assert verify(env, got).ok
+    assert got.duration < 9900.0  # round the disc, not waiting for good
+
+
 def test_a_plan_in_hand_prunes_everything_not_better() -> None:
     env = load_environment("paper-dynamic")
     rows, _, _ = search(env)
