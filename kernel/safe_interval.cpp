@@ -27,7 +27,8 @@ uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<u
 
 class Graph {
   public:
-    Graph(const StaticMap& map, const StandingPoints& standing, const Movers& movers, const TimedSearchInput& in)
+    Graph(const StaticMap& map, const StandingPoints& standing, const Movers& movers, const TimedSearchInput& in,
+          Deadline& deadline)
         : map_(map), standing_(standing), movers_(movers), tol_(in.tol) {
         pts_ = {in.start, in.goal};
         pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
@@ -59,8 +60,8 @@ class Graph {
         n_extra_ = pts_.size() - 2 - n_static_;
         for (V2 q : in.trail) add(q);
         size_t n = pts_.size();
-        extra_grid_ = point_grid(2 + n_static_, 2 + n_static_ + n_extra_);
-        trail_grid_ = point_grid(2 + n_static_ + n_extra_, n);
+        extra_grid_ = point_grid(2 + n_static_, 2 + n_static_ + n_extra_, deadline);
+        trail_grid_ = point_grid(2 + n_static_ + n_extra_, n, deadline);
         nbrs_.resize(n);
         done_.assign(n, 0);
         thr_.assign(n, -1.0);
@@ -92,8 +93,8 @@ class Graph {
             if (tangent(j, d) && (!on_map || tangent(i - 2, d))) out.push_back(v);
         }
         if (i != 1) out.push_back(1);
-        nearest(i, extra_grid_, kExtraNeighbours, out);
-        nearest(i, trail_grid_, kTrailNeighbours, out);
+        nearest(i, extra_grid_, static_cast<int32_t>(2 + n_static_), kExtraNeighbours, out);
+        nearest(i, trail_grid_, static_cast<int32_t>(2 + n_static_ + n_extra_), kTrailNeighbours, out);
         // In the order of their edges' keys less the departure (|p - q| + |q - goal|): a state
         // offers them one at a time behind a cursor instead of pushing them all.
         std::vector<std::pair<double, int32_t>> keyed;
@@ -105,35 +106,23 @@ class Graph {
         return out;
     }
 
-    // A uniform grid over the points [from, to), about two a cell (CSR, like the map's grids).
-    Grid point_grid(size_t from, size_t to) const {
-        Grid g;
-        if (from >= to) {
-            g.start.assign(2, 0);
-            return g;
+    // The points [from, to) on a grid like the map's (items are indices from `from`).
+    Grid point_grid(size_t from, size_t to, Deadline& deadline) const {
+        std::vector<Box> boxes;
+        Box all{kInf, kInf, -kInf, -kInf};
+        for (size_t v = from; v < to; ++v) {
+            V2 q = pts_[v];
+            boxes.push_back({q.x, q.y, q.x, q.y});
+            all = {std::min(all.x0, q.x), std::min(all.y0, q.y), std::max(all.x1, q.x), std::max(all.y1, q.y)};
         }
-        V2 lo{kInf, kInf}, hi{-kInf, -kInf};
-        for (size_t v = from; v < to; ++v)
-            lo = {std::min(lo.x, pts_[v].x), std::min(lo.y, pts_[v].y)},
-            hi = {std::max(hi.x, pts_[v].x), std::max(hi.y, pts_[v].y)};
-        double span = std::max(hi.x - lo.x, hi.y - lo.y);
-        int side = std::clamp(static_cast<int>(std::sqrt(0.5 * static_cast<double>(to - from))), 1, 256);
-        g.x0 = lo.x, g.y0 = lo.y, g.cell = span > 0 ? span / side : 1.0;
-        g.nx = std::clamp(static_cast<int>((hi.x - lo.x) / g.cell) + 1, 1, side + 1);
-        g.ny = std::clamp(static_cast<int>((hi.y - lo.y) / g.cell) + 1, 1, side + 1);
-        g.start.assign(static_cast<size_t>(g.nx) * g.ny + 1, 0);
-        for (size_t v = from; v < to; ++v) ++g.start[g.cy(pts_[v].y) * g.nx + g.cx(pts_[v].x) + 1];
-        for (size_t c = 1; c < g.start.size(); ++c) g.start[c] += g.start[c - 1];
-        g.items.resize(to - from);
-        std::vector<int32_t> fill(g.start.begin(), g.start.end() - 1);
-        for (size_t v = from; v < to; ++v)
-            g.items[fill[g.cy(pts_[v].y) * g.nx + g.cx(pts_[v].x)]++] = static_cast<int32_t>(v);
-        return g;
+        if (boxes.empty()) all = {0, 0, 0, 0};
+        return build_grid(boxes, all, 1e-9, deadline);
     }
 
-    // The `count` points of grid g nearest to vertex i (i aside; ties by index), appended to
-    // `out`: rings of cells round i's cell, until the next ring cannot hold a nearer one.
-    void nearest(int32_t i, const Grid& g, size_t count, std::vector<int32_t>& out) const {
+    // The `count` points of grid g (vertices from + its items) nearest to vertex i (i aside; ties
+    // by index), appended to `out`: rings of cells round i's cell, until the next ring cannot hold
+    // a nearer one.
+    void nearest(int32_t i, const Grid& g, int32_t from, size_t count, std::vector<int32_t>& out) const {
         if (g.items.empty()) return;
         // Insertion into a short sorted list: count is a few dozen.
         std::pair<double, int32_t> best[kExtraNeighbours > kTrailNeighbours ? kExtraNeighbours : kTrailNeighbours];
@@ -141,10 +130,11 @@ class Graph {
         size_t kept = 0;
         V2 p = pts_[i];
         auto visit = [&](int ci, int cj) {
-            for (const int32_t* v = g.begin(ci, cj); v != g.end(ci, cj); ++v) {
-                if (*v == i) continue;
-                V2 d = pts_[*v] - p;
-                std::pair<double, int32_t> x{dot(d, d), *v};
+            for (const int32_t* it = g.begin(ci, cj); it != g.end(ci, cj); ++it) {
+                int32_t v = from + *it;
+                if (v == i) continue;
+                V2 d = pts_[v] - p;
+                std::pair<double, int32_t> x{dot(d, d), v};
                 if (kept == count && !(x < best[kept - 1])) continue;
                 size_t k = kept < count ? kept++ : kept - 1;
                 for (; k > 0 && x < best[k - 1]; --k) best[k] = best[k - 1];
@@ -160,20 +150,7 @@ class Graph {
                 double reach = (r - 1) * g.cell;
                 if (reach * reach > best[kept - 1].first) break;
             }
-            if (r == 0) {
-                visit(i0, j0);
-                continue;
-            }
-            for (int ci = i0 - r; ci <= i0 + r; ++ci) {
-                if (ci < 0 || ci >= g.nx) continue;
-                if (j0 - r >= 0) visit(ci, j0 - r);
-                if (j0 + r < g.ny) visit(ci, j0 + r);
-            }
-            for (int cj = j0 - r + 1; cj <= j0 + r - 1; ++cj) {
-                if (cj < 0 || cj >= g.ny) continue;
-                if (i0 - r >= 0) visit(i0 - r, cj);
-                if (i0 + r < g.nx) visit(i0 + r, cj);
-            }
+            g.for_ring(i0, j0, r, visit);
         }
         for (size_t k = 0; k < kept; ++k) out.push_back(best[k].second);
     }
@@ -233,7 +210,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                                const TimedSearchInput& in, Deadline& deadline) {
     TimedSearchResult res;
     try {
-        Graph g(map, standing, movers, in);
+        Graph g(map, standing, movers, in, deadline);
         res.graph_vertices = g.size();
         auto h = [&](int32_t i) { return norm(g.at(i) - in.goal) / in.speed; };
         const auto& s0 = g.safe(0);

@@ -225,20 +225,7 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
     for (int r = lo; r < hi; ++r) {
         tick();
         set_ring(r);
-        if (r == 0) {
-            take(i0, j0);
-            continue;
-        }
-        for (int i = i0 - r; i <= i0 + r; ++i) {
-            if (i < 0 || i >= g.nx) continue;
-            if (j0 - r >= 0) take(i, j0 - r);
-            if (j0 + r < g.ny) take(i, j0 + r);
-        }
-        for (int j = j0 - r + 1; j <= j0 + r - 1; ++j) {
-            if (j < 0 || j >= g.ny) continue;
-            if (i0 - r >= 0) take(i0 - r, j);
-            if (i0 + r < g.nx) take(i0 + r, j);
-        }
+        g.for_ring(i0, j0, r, take);
     }
     std::sort(out.begin(), out.end(), [](const Cand& a, const Cand& b) { return a.key < b.key; });
     return out;

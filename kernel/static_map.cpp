@@ -14,11 +14,8 @@ double now_seconds() {
     return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
 }
 
-struct Box {
-    double x0, y0, x1, y1;
-};
+}  // namespace
 
-// A grid over `bounds` with about `per_cell` boxes a cell, holding box k in every cell it overlaps.
 Grid build_grid(const std::vector<Box>& boxes, Box bounds, double min_cell, Deadline& deadline) {
     Grid g;
     double w = std::max(bounds.x1 - bounds.x0, 1e-9), h = std::max(bounds.y1 - bounds.y0, 1e-9);
@@ -48,6 +45,8 @@ Grid build_grid(const std::vector<Box>& boxes, Box bounds, double min_cell, Dead
     }
     return g;
 }
+
+namespace {
 
 // Visits the cells segment a b passes through (Amanatides & Woo); stops when fn returns false.
 template <class F>

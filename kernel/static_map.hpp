@@ -65,7 +65,35 @@ struct Grid {
     }
     const int32_t* begin(int i, int j) const { return items.data() + start[j * nx + i]; }
     const int32_t* end(int i, int j) const { return items.data() + start[j * nx + i + 1]; }
+    // fn(i, j) for the cells of ring r round cell (i0, j0) (Chebyshev distance r; ring 0 is the
+    // cell itself) that lie in the grid.
+    template <class Fn>
+    void for_ring(int i0, int j0, int r, Fn&& fn) const {
+        if (r == 0) {
+            fn(i0, j0);
+            return;
+        }
+        for (int i = i0 - r; i <= i0 + r; ++i) {
+            if (i < 0 || i >= nx) continue;
+            if (j0 - r >= 0) fn(i, j0 - r);
+            if (j0 + r < ny) fn(i, j0 + r);
+        }
+        for (int j = j0 - r + 1; j <= j0 + r - 1; ++j) {
+            if (j < 0 || j >= ny) continue;
+            if (i0 - r >= 0) fn(i0 - r, j);
+            if (i0 + r < nx) fn(i0 + r, j);
+        }
+    }
 };
+
+struct Box {
+    double x0, y0, x1, y1;
+};
+
+class Deadline;
+// A grid over `bounds` with about two boxes a cell (never less than `min_cell`), holding box k
+// in every cell it overlaps.
+Grid build_grid(const std::vector<Box>& boxes, Box bounds, double min_cell, Deadline& deadline);
 
 // A deadline, checked cheaply: the clock is read every `stride` calls.
 class Deadline {
