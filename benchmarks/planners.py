@@ -9,8 +9,11 @@ kept free):
 - ``prepare``: median time of :func:`planner.shortest.visibility.prepare` (exact geometry, in the kernel);
 - ``first``: median time of the first query on a freshly prepared map, so ``prepare + first`` is
   what a single request costs;
-- ``repeated``: median time of the same query again on the same map (the map keeps no caches, so
-  this differs from ``first`` only by warm processor caches);
+- ``repeated``: median time of the same query again on the same map (which keeps in its memo the
+  tangents between its circles and which of them are free, so little is computed again);
+- ``other``: median time of queries between random free points on that map after those two (up
+  to 10 of them, 3 on 5,000 obstacles or more): what a robot asking the same map for ever new
+  paths sees;
 - path length, and the ratio to the paper's direction planner (box envelopes) with its time;
 - extremitypathfinder 2.7.2 (a third-party visibility-graph planner, benchmark dependency only) on
   the same envelope polygons, where the scene is small enough for its quadratic preparation.
@@ -133,6 +136,7 @@ class Row:
     prepare_ms: float = math.nan
     cold_ms: float = math.nan
     warm_ms: float = math.nan
+    other_ms: float = math.nan
     length: float = math.nan
     direction_length: float = math.nan
     direction_ms: float = math.nan
@@ -163,6 +167,14 @@ def measure(
         warm.append(dt)
     row.vertices = m.node_count
     row.prepare_ms, row.cold_ms, row.warm_ms = (statistics.median(x) for x in (prep, cold, warm))
+    other = []
+    for a, b in free_pairs(env, m, 3 if len(statics) >= 5000 else 10, seed=len(statics)):
+        try:
+            other.append(timed(lambda m=m, a=a, b=b: shortest_path(m, a, b, budget=Budget(budget)))[1])
+        except planner.NoPath:
+            pass
+    if other:
+        row.other_ms = statistics.median(other)
     row.length = polyline_length(path)
     if direction:
         try:
@@ -179,6 +191,24 @@ def measure(
             except planner.PlannerError as err:
                 row.note = f"direction: {err.code}"
     return row
+
+
+def free_pairs(env: Environment, m: StaticMap, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``count`` seeded pairs of points where the robot may stand, in the scene's bounds."""
+    if env.workspace is not None:
+        lo = np.array([env.workspace.min_x, env.workspace.min_y])
+        hi = np.array([env.workspace.max_x, env.workspace.max_y])
+    else:
+        lo, hi = np.min([env.start, env.goal], axis=0) - 1.0, np.max([env.start, env.goal], axis=0) + 1.0
+    rng = np.random.default_rng(seed)
+    points: list[np.ndarray] = []
+    for _ in range(1000 * count):
+        if len(points) == 2 * count:
+            break
+        p = rng.uniform(lo, hi)
+        if m.point_free(p):
+            points.append(p)
+    return list(zip(points[::2], points[1::2], strict=False))
 
 
 def epf_row(name: str, m: StaticMap, env: Environment, runs: int) -> tuple[str, str]:
@@ -213,7 +243,7 @@ def epf_row(name: str, m: StaticMap, env: Environment, runs: int) -> tuple[str, 
         query.append(dt)
     return name, (
         f"| {name} (extremitypathfinder 2.7.2, polygonal envelopes) | {len(envelopes.points)} "
-        f"| {statistics.median(prep):.1f} | {statistics.median(query):.2f} | – "
+        f"| {statistics.median(prep):.1f} | {statistics.median(query):.2f} | – | – "
         f"| {statistics.median(prep) + statistics.median(query):.1f} | {float(length):.3f} | – | – |"
     )
 
@@ -302,9 +332,9 @@ def fmt(x: float, digits: int = 1) -> str:
 
 def table(rows: Sequence[Row]) -> list[str]:
     lines = [
-        "| scene | vertices | prepare ms | query ms (first) | query ms (repeated) | prepare + first ms "
-        "| length m | direction m (ms) | length / direction |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| scene | vertices | prepare ms | query ms (first) | query ms (repeated) | query ms (other) "
+        "| prepare + first ms | length m | direction m (ms) | length / direction |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         ratio = r.length / r.direction_length if r.direction_length == r.direction_length else math.nan
@@ -313,7 +343,8 @@ def table(rows: Sequence[Row]) -> list[str]:
             d = f"{d}; {r.note}"
         lines.append(
             f"| {r.scene} ({r.obstacles} obstacles) | {r.vertices} | {fmt(r.prepare_ms)} "
-            f"| {fmt(r.cold_ms, 2)} | {fmt(r.warm_ms, 2)} | {fmt(r.prepare_ms + r.cold_ms)} "
+            f"| {fmt(r.cold_ms, 2)} | {fmt(r.warm_ms, 2)} | {fmt(r.other_ms, 2)} "
+            f"| {fmt(r.prepare_ms + r.cold_ms)} "
             f"| {fmt(r.length, 3)} | {d} | {fmt(ratio, 4)} |"
         )
     return lines
@@ -357,10 +388,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     print("\n".join(table(rows)))
     if epf:
         print(
-            "\n| same scene, other planner | vertices | prepare ms | query ms | "
+            "\n| same scene, other planner | vertices | prepare ms | query ms | | "
             "| prepare + query ms | length m | | |"
         )
-        print("|---|---:|---:|---:|---|---:|---:|---|---|")
+        print("|---|---:|---:|---:|---|---|---:|---:|---|---|")
         print("\n".join(epf))
     if args.dynamic:
         print("\nAmong moving obstacles (earliest arrival):\n")

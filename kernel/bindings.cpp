@@ -46,7 +46,8 @@ nb::ndarray<nb::numpy, T> owned(std::vector<T>&& data, std::initializer_list<siz
 }
 
 std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& offsets, const Points& discs,
-                                         double safety, double tol, nb::object workspace, double seconds) {
+                                         double safety, double tol, nb::object workspace, double seconds,
+                                         int64_t memo_bytes) {
     std::vector<V2> verts = as_points(vertices);
     std::vector<int32_t> offs(offsets.data(), offsets.data() + offsets.shape(0));
     if (!offs.empty() && (offs.front() != 0 || offs.back() != static_cast<int32_t>(verts.size())))
@@ -68,7 +69,7 @@ std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& off
         nb::gil_scoped_release release;
         detour::Deadline deadline(seconds);
         try {
-            out = std::make_unique<detour::StaticMap>(verts, offs, ds, safety, tol, has_ws, ws, deadline);
+            out = std::make_unique<detour::StaticMap>(verts, offs, ds, safety, tol, has_ws, ws, deadline, memo_bytes);
         } catch (const detour::Expired&) {
             expired = true;
         }
@@ -149,8 +150,11 @@ NB_MODULE(_kernel, m) {
 
     nb::class_<detour::StaticMap>(m, "StaticMap")
         .def_static("build", &build, "vertices"_a, "offsets"_a, "discs"_a, "safety"_a, "tol"_a,
-                    "workspace"_a.none(), "seconds"_a,
-                    "Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r).")
+                    "workspace"_a.none(), "seconds"_a, "memo_bytes"_a = -1,
+                    "Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what "
+                    "the searches' memo may hold (negative: 16 times the map, 1 to 32 MiB).")
+        .def_prop_ro("memo_bytes", [](const detour::StaticMap& s) { return s.tangent_memo().bytes(); },
+                     "Bytes the searches' memo holds now (at most its budget, counted in nbytes).")
         .def_prop_ro("point_mode", &detour::StaticMap::point_mode)
         .def_prop_ro("need", &detour::StaticMap::need)
         .def_prop_ro("node_count", [](const detour::StaticMap& s) { return s.nodes().size(); })

@@ -13,12 +13,20 @@
 // Laziness keeps the work near the path: segments and arcs are tested for obstacles only when
 // their label reaches the top of the heap (most never do); a node's candidate successors are
 // gathered from the node grid in bands of growing distance, a band only when a lower bound on
-// the f of everything in it comes up (bands pointing away from the goal never do); a label whose
-// arrival another settled label of the same circle reaches at no more cost is not expanded.
+// the f of everything in it comes up (bands pointing away from the goal never do), and sorted
+// only as far as they are offered; a label whose arrival another settled label of the same circle
+// reaches at no more cost is not expanded.
+//
+// The bands of the map's own circles, and whether their segments are free, depend on the map
+// alone: they are kept in its memo (tangent_memo.hpp) for later queries, which then only order
+// them for their own goal.
 #include "shortest_path.hpp"
 
+#include <algorithm>
+#include <limits>
 #include <queue>
 #include <unordered_map>
+#include <utility>
 
 #include "arcs.hpp"
 
@@ -34,7 +42,54 @@ struct Cand {
     int8_t sigma;
     V2 d, dep, arr;
     double len;
-    double key;  // len + straight distance from arr to the goal: f less the arc and g
+};
+
+// One band of a circle's tangents as this query walks them: by key (the length plus the straight
+// distance from the arrival to the goal: f less the arc and g), cheapest first. A query reads few
+// of them, so they are keyed a sector at a time, a sector only when a lower bound on its keys
+// comes up (`bound`, cheapest first), and sorted only as far as they are read (a min-heap of the
+// keyed rest). The order is that of a full sort by (key, index).
+struct BandView {
+    using Keyed = std::pair<double, int32_t>;  // key, index in the band
+    const TangentBand* band = nullptr;         // the memo's, or `own`
+    std::unique_ptr<TangentBand> own;
+    std::vector<Keyed> sorted, rest;
+    std::vector<std::pair<double, int>> bound;  // (lower bound of its keys, sector), cheapest first
+    size_t next = 0;                            // sectors bound[0, next) are keyed
+    V2 goal;
+
+    int32_t size() const { return static_cast<int32_t>(band->tangents.size()); }
+    double rest_top() const { return rest.empty() ? kInf : rest.front().first; }
+    double sector_top() const { return next < bound.size() ? bound[next].first : kInf; }
+    // The k-th key and index (k < size()).
+    const Keyed& at(int32_t k) {
+        while (static_cast<int32_t>(sorted.size()) <= k) {
+            if (sector_top() <= rest_top()) {
+                key_sector(bound[next++].second);
+                continue;
+            }
+            std::pop_heap(rest.begin(), rest.end(), std::greater<Keyed>());
+            sorted.push_back(rest.back());
+            rest.pop_back();
+        }
+        return sorted[k];
+    }
+    // A lower bound of the k-th key that keys nothing (k <= the count read so far).
+    double peek(int32_t k) const {
+        if (k < static_cast<int32_t>(sorted.size())) return sorted[k].first;
+        return std::min(rest_top(), sector_top());
+    }
+
+  private:
+    static constexpr double kInf = std::numeric_limits<double>::infinity();
+    void key_sector(int s) {
+        const std::vector<Tangent>& ts = band->tangents;
+        for (int32_t k = band->sector_start[s]; k < band->sector_start[s + 1]; ++k) {
+            V2 r = goal - ts[k].arr;
+            rest.push_back({ts[k].len + std::sqrt(dot(r, r)), k});
+            std::push_heap(rest.begin(), rest.end(), std::greater<Keyed>());
+        }
+    }
 };
 
 struct Label {
@@ -46,6 +101,7 @@ struct Label {
     double g;
     double theta;  // arc swept on the parent's circle before leaving
     int32_t parent;
+    std::atomic<uint8_t>* segment;  // the state of the segment from the parent, or null (to the goal)
 };
 
 // A heap entry: an unchecked label (band -1), or a settled label's cursor into the sorted
@@ -99,7 +155,8 @@ class Search {
         uint64_t width = 2 * static_cast<uint64_t>(n_ + 2);
         return (2 * static_cast<uint64_t>(a) + (sa > 0)) * width + 2 * static_cast<uint64_t>(b) + (sb > 0);
     }
-    const std::vector<Cand>& band(int32_t v, int sigma, int b);
+    BandView& band(int32_t v, int sigma, int b);
+    bool tangent_to(int32_t v, int sigma, int32_t w, int sw, Cand& k) const;
     // A start touching node w's circle (no tangent from it) joins the circle where it stands.
     bool on_circle(int32_t v, int32_t w, int sw, Cand& k) const {
         if (v != n_ || nodes_[w].rho <= 0) return false;
@@ -116,8 +173,9 @@ class Search {
     }
     void expand(int32_t id);
     void offer(int32_t id, int b, int32_t pos);
-    void push(int32_t id, const Cand& k);
+    void push(int32_t id, const Cand& k, std::atomic<uint8_t>* segment);
     double band_bound(const Label& L, int b) const;
+    void gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std::vector<uint8_t>& sectors);
     bool valid(const Label& L);
     bool dominated(const Label& L);
     void tick() {
@@ -134,21 +192,75 @@ class Search {
     int rings_, bands_;
     std::vector<Label> labels_;
     std::priority_queue<Entry> heap_;
-    std::unordered_map<uint64_t, std::vector<Cand>> bands_cache_;
-    std::unordered_map<uint64_t, int8_t> segment_ok_;
+    std::unordered_map<uint64_t, BandView> bands_cache_;
+    std::unordered_map<uint64_t, int8_t> segment_ok_;  // segments to the goal
     std::unordered_map<uint64_t, int32_t> closed_;         // edge -> settled label
     std::unordered_map<uint64_t, std::vector<int32_t>> at_;  // (node, sigma) -> settled labels
     uint64_t expansions_ = 0, pushes_ = 0;
 };
 
-const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
+// The tangent from circle v wrapped sigma to circle w wrapped sw that a taut path may take: in
+// both cones, both ends in the workspace (a start touching w joins it where it stands).
+bool Search::tangent_to(int32_t v, int sigma, int32_t w, int sw, Cand& k) const {
+    const Node& nd = nodes_[w];
+    k.to = w;
+    k.sigma = static_cast<int8_t>(sw);
+    if (!tangent(centre(v), sigma * rho(v), nd.c, sw * nd.rho, k.d, k.dep, k.arr, k.len) && !on_circle(v, w, sw, k))
+        return false;
+    if (!in_cone(v, sigma, k.d) || !in_cone(w, sw, k.d)) return false;
+    return m_.in_workspace(k.dep) && m_.in_workspace(k.arr);
+}
+
+BandView& Search::band(int32_t v, int sigma, int b) {
     uint64_t key = (static_cast<uint64_t>(v) * 2 + (sigma > 0)) * 64 + static_cast<uint64_t>(b);
     auto hit = bands_cache_.find(key);
     if (hit != bands_cache_.end()) return hit->second;
-    std::vector<Cand>& out = bands_cache_[key];
+    BandView view;
+    TangentMemo& memo = m_.tangent_memo();
+    if (v < n_) view.band = memo.find(v, sigma, b);
+    if (!view.band) {
+        view.own = std::make_unique<TangentBand>();
+        std::vector<Tangent> found;
+        std::vector<uint8_t> sectors;
+        gather(v, sigma, b, found, sectors);
+        view.own->seal(found, sectors);
+        if (v < n_) view.band = memo.keep(v, sigma, b, view.own);  // the start's is the query's own
+        if (!view.band) view.band = view.own.get();
+        if (view.band != view.own.get()) view.own.reset();
+    }
+    // Every tangent of band b is at least lmin long (band_bound), so one leaving in sector s
+    // has a key of at least lmin plus the distance from the goal to the arc of radius lmin round
+    // the centre over the sector's directions, less the circle's radius (less a rounding margin).
+    view.goal = goal_;
+    view.rest.reserve(view.band->tangents.size());
+    const Grid& g = m_.node_grid();
+    double lmin = b == 0 ? 0.0 : std::max(0.0, ((kFirstBand << (b - 1)) - 1) * g.cell - rho(v) - m_.max_rho());
+    // The nearest point of that arc is its point towards the goal when the sector holds the
+    // goal's direction u, else its edge nearest u (the one more aligned with it).
+    V2 c = centre(v), e = goal_ - c;
+    double dist = norm(e), margin = 1e-9 * (1 + lmin + dist);
+    V2 u = dist > 0 ? (1.0 / dist) * e : V2{1, 0};
+    const V2* edge = TangentBand::sector_edges();
+    for (int sec = 0; sec < TangentBand::kSectors; ++sec) {
+        if (view.band->sector_start[sec] == view.band->sector_start[sec + 1]) continue;
+        V2 lo = edge[sec], hi = edge[sec + 1];
+        double near;
+        if (cross(lo, u) >= -1e-9 && cross(u, hi) >= -1e-9) {
+            near = std::fabs(dist - lmin);
+        } else {
+            double cosd = std::max(dot(lo, u), dot(hi, u));
+            near = std::sqrt(std::max(0.0, dist * dist + lmin * lmin - 2 * dist * lmin * cosd));
+        }
+        view.bound.push_back({lmin + std::max(0.0, near - rho(v)) - margin, sec});
+    }
+    std::sort(view.bound.begin(), view.bound.end());
+    return bands_cache_.emplace(key, std::move(view)).first->second;
+}
+
+// The tangents of band b from circle v wrapped sigma, in the order of the grid walk.
+void Search::gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std::vector<uint8_t>& sectors) {
     const Grid& g = m_.node_grid();
     V2 c = centre(v);
-    double kv = sigma * rho(v);
     int i0 = g.cx(c.x), j0 = g.cy(c.y);
     int lo = b == 0 ? 0 : (kFirstBand << (b - 1)), hi = b == 0 ? kFirstBand : (kFirstBand << b);
     hi = std::min(hi, rings_ + 1);
@@ -210,15 +322,9 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
                     if (cross(nd.ein, ue) < -slack || cross(ue, nd.eout) < -slack) continue;
                 }
                 Cand k;
-                k.to = *w;
-                k.sigma = static_cast<int8_t>(sw);
-                if (!tangent(c, kv, nd.c, sw * nd.rho, k.d, k.dep, k.arr, k.len) && !on_circle(v, *w, sw, k))
-                    continue;
-                if (!in_cone(v, sigma, k.d) || !in_cone(*w, sw, k.d)) continue;
-                if (!m_.in_workspace(k.dep) || !m_.in_workspace(k.arr)) continue;
-                V2 r = goal_ - k.arr;
-                k.key = k.len + std::sqrt(dot(r, r));
-                out.push_back(k);
+                if (!tangent_to(v, sigma, *w, sw, k)) continue;
+                out.push_back({k.to, k.sigma, k.arr, k.len});
+                sectors.push_back(static_cast<uint8_t>(TangentBand::sector_of(k.d)));
             }
         }
     };
@@ -227,8 +333,6 @@ const std::vector<Cand>& Search::band(int32_t v, int sigma, int b) {
         set_ring(r);
         g.for_ring(i0, j0, r, take);
     }
-    std::sort(out.begin(), out.end(), [](const Cand& a, const Cand& b) { return a.key < b.key; });
-    return out;
 }
 
 double Search::band_bound(const Label& L, int b) const {
@@ -251,28 +355,31 @@ double Search::band_bound(const Label& L, int b) const {
 // Offers candidate `pos` of band `b` of settled label `id` (as an unchecked label) and puts the
 // cursor back for the next one: the heap holds one entry per cursor, not one per candidate.
 void Search::offer(int32_t id, int b, int32_t pos) {
-    const std::vector<Cand>& cands = band(labels_[id].node, labels_[id].sigma, b);
+    BandView& view = band(labels_[id].node, labels_[id].sigma, b);
     if (pos == 0 && b + 1 < bands_) {
         // The next band waits behind its own bound, whatever this band's cursor does.
         const Label& L = labels_[id];
         heap_.push({std::max(band_bound(L, b + 1), L.g), L.g, id, b + 1, -1});
     }
-    if (pos < static_cast<int32_t>(cands.size())) {
-        push(id, cands[pos]);
+    if (pos < view.size()) {
+        int32_t k = view.at(pos).second;
+        const Tangent& t = view.band->tangents[k];
+        Cand c;
+        // The same computation that put it in the band, for its direction and departure point.
+        if (tangent_to(labels_[id].node, labels_[id].sigma, t.to, t.sigma, c)) push(id, c, &view.band->state[k]);
         const Label& L = labels_[id];
-        if (pos + 1 < static_cast<int32_t>(cands.size()))
-            heap_.push({L.g + cands[pos + 1].key, L.g, id, b, pos + 1});
+        if (pos + 1 < view.size()) heap_.push({L.g + view.peek(pos + 1), L.g, id, b, pos + 1});
     }
 }
 
-void Search::push(int32_t id, const Cand& k) {
+void Search::push(int32_t id, const Cand& k, std::atomic<uint8_t>* segment) {
     const Label& L = labels_[id];
     double th = sweep(L, k.d);
     if (th < 0) return;
     if (closed_.count(edge_key(L.node, L.sigma, k.to, k.sigma))) return;
     double g = L.g + rho(L.node) * th + k.len;
     V2 r = goal_ - k.arr;
-    Label nl{k.to, k.sigma, k.d, k.arr, k.dep, g, th, id};
+    Label nl{k.to, k.sigma, k.d, k.arr, k.dep, g, th, id, segment};
     labels_.push_back(nl);
     heap_.push({g + std::sqrt(dot(r, r)), g, static_cast<int32_t>(labels_.size() - 1), -1, 0});
     ++pushes_;
@@ -298,24 +405,36 @@ void Search::expand(int32_t id) {
             ok = true;
         }
     }
-    if (ok && in_cone(L.node, L.sigma, k.d) && m_.in_workspace(k.dep)) push(id, k);
+    if (ok && in_cone(L.node, L.sigma, k.d) && m_.in_workspace(k.dep)) push(id, k, nullptr);
     // On round the same circle, the same way (a taut path never turns against an obstacle).
     offer(id, 0, 0);
 }
 
 bool Search::valid(const Label& L) {
     const Label& P = labels_[L.parent];
-    uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
-    auto hit = segment_ok_.find(key);
     bool ok;
-    if (hit != segment_ok_.end()) {
-        ok = hit->second;
-    } else {
+    auto test = [&] {
         double thr = m_.need();
         if (P.node == n_) thr = std::min(thr, thr_start_);
         if (L.node == n_ + 1) thr = std::min(thr, thr_goal_);
-        ok = m_.segment_free(L.from, L.p, thr, scratch_);
-        segment_ok_[key] = ok;
+        return m_.segment_free(L.from, L.p, thr, scratch_);
+    };
+    if (L.segment) {  // a tangent of a band: its state is kept with it
+        uint8_t state = L.segment->load(std::memory_order_relaxed);
+        if (state == kSegmentUnknown) {
+            state = test() ? kSegmentFree : kSegmentBlocked;
+            L.segment->store(state, std::memory_order_relaxed);
+        }
+        ok = state == kSegmentFree;
+    } else {
+        uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
+        auto hit = segment_ok_.find(key);
+        if (hit != segment_ok_.end()) {
+            ok = hit->second;
+        } else {
+            ok = test();
+            segment_ok_[key] = ok;
+        }
     }
     if (!ok) return false;
     double r = rho(P.node);
@@ -351,7 +470,7 @@ PathResult Search::run() {
         out.status = PathStatus::outside_workspace;
         return out;
     }
-    labels_.push_back({n_, 0, {0, 0}, start_, start_, 0.0, 0.0, -1});
+    labels_.push_back({n_, 0, {0, 0}, start_, start_, 0.0, 0.0, -1, nullptr});
     expand(0);
     int32_t found = -1;
     while (!heap_.empty()) {

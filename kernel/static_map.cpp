@@ -86,7 +86,7 @@ bool Deadline::expired() {
 
 StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
                      const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
-                     const double workspace[4], Deadline& deadline)
+                     const double workspace[4], Deadline& deadline, int64_t memo_bytes)
     : vertices_(vertices), offsets_(offsets), discs_(discs), safety_(safety), tol_(tol),
       point_mode_(safety <= tol), has_workspace_(has_workspace) {
     for (int k = 0; k < 4; ++k) ws_[k] = has_workspace ? workspace[k] : 0.0;
@@ -175,6 +175,11 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
         nb = {std::min(nb.x0, nd.c.x), std::min(nb.y0, nd.c.y), std::max(nb.x1, nd.c.x), std::max(nb.y1, nd.c.y)};
     }
     node_grid_ = build_grid(node_boxes, nb, 1e-9, deadline);
+    // By default the memo may hold 16 times the map itself (a query on a 1,000-obstacle map
+    // gathers some 130,000 tangents, 4 MB), at least 1 MiB and at most 32 MiB.
+    constexpr size_t kMiB = size_t{1} << 20;
+    size_t budget = memo_bytes >= 0 ? static_cast<size_t>(memo_bytes) : std::clamp(16 * structure_bytes(), kMiB, 32 * kMiB);
+    memo_.reset(nodes_.size(), budget);
 }
 
 bool StaticMap::inside_shape(V2 p, int32_t except) const {

@@ -13,8 +13,9 @@
 // interiors, so a segment may run along an edge or touch a corner and is blocked only when it
 // passes through an interior; the corner circles have radius 0.
 //
-// Immutable once built: queries keep their scratch (seen-stamps, caches) in their own objects,
-// so any number of threads may query one map.
+// Immutable once built, but for the memo of what searches learn of the map alone
+// (tangent_memo.hpp), which is filled lazily and safely from any thread: queries keep their
+// scratch (seen-stamps, caches) in their own objects, so any number of threads may query one map.
 #pragma once
 
 #include <algorithm>
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include "geometry.hpp"
+#include "tangent_memo.hpp"
 
 namespace detour {
 
@@ -129,10 +131,11 @@ class StaticMap {
   public:
     // polygons: vertices (counter-clockwise, not closed) concatenated, polygon p owning
     // [offsets[p], offsets[p + 1]); discs: centre and radius; workspace: min_x, min_y, max_x,
-    // max_y, or none. Throws Expired when `deadline` passes.
+    // max_y, or none; memo_bytes: the budget of the searches' memo (negative: the default, see
+    // the constructor). Throws Expired when `deadline` passes.
     StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
               const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
-              const double workspace[4], Deadline& deadline);
+              const double workspace[4], Deadline& deadline, int64_t memo_bytes = -1);
 
     // Is segment a b free? `thr` is the clearance it must keep (the map's `need()` for ordinary
     // segments; less for one that leaves a start touching an obstacle).
@@ -154,13 +157,11 @@ class StaticMap {
     double tol() const { return tol_; }
     double max_rho() const { return max_rho_; }
     size_t feature_count() const { return edges_.size() + discs_.size(); }
-    // Bytes the map holds (what a cache of maps counts against its budget).
-    size_t memory_bytes() const {
-        auto grid = [](const Grid& g) { return (g.start.capacity() + g.items.capacity()) * sizeof(int32_t); };
-        return sizeof(*this) + vertices_.capacity() * sizeof(V2) + offsets_.capacity() * sizeof(int32_t) +
-               edges_.capacity() * sizeof(Edge) + discs_.capacity() * sizeof(Disc) +
-               nodes_.capacity() * sizeof(Node) + grid(grid_) + grid(node_grid_) + grid(shape_grid_);
-    }
+    // Bytes the map holds, its memo counted at the most it may grow to (what a cache of maps
+    // counts against its budget).
+    size_t memory_bytes() const { return structure_bytes() + memo_.budget(); }
+    // The shortest-path search's memo of this map (tangent_memo.hpp).
+    TangentMemo& tangent_memo() const { return memo_; }
     const std::vector<Node>& nodes() const { return nodes_; }
     const Grid& node_grid() const { return node_grid_; }
     const std::vector<Edge>& edges() const { return edges_; }
@@ -169,6 +170,12 @@ class StaticMap {
     const std::vector<V2>& vertices() const { return vertices_; }
 
   private:
+    size_t structure_bytes() const {
+        auto grid = [](const Grid& g) { return (g.start.capacity() + g.items.capacity()) * sizeof(int32_t); };
+        return sizeof(*this) + vertices_.capacity() * sizeof(V2) + offsets_.capacity() * sizeof(int32_t) +
+               edges_.capacity() * sizeof(Edge) + discs_.capacity() * sizeof(Disc) +
+               nodes_.capacity() * sizeof(Node) + grid(grid_) + grid(node_grid_) + grid(shape_grid_);
+    }
     bool feature_blocks(int32_t f, V2 a, V2 b, double thr, Scratch& scratch) const;
     bool polygon_interior_hit(int32_t p, V2 a, V2 b) const;
     bool strictly_inside_polygon(int32_t p, V2 q) const;
@@ -187,6 +194,7 @@ class StaticMap {
     bool point_mode_;
     bool has_workspace_;
     double ws_[4];
+    mutable TangentMemo memo_;
 };
 
 }  // namespace detour

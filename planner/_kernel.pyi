@@ -28,9 +28,11 @@ class StaticMap:
         tol: float,
         workspace: object | None,
         seconds: float,
+        memo_bytes: int = -1,
     ) -> StaticMap:
         """
-        Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r).
+        Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what
+        the searches' memo may hold (negative: 16 times the map, 1 to 32 MiB).
         """
 
     @property
@@ -44,6 +46,10 @@ class StaticMap:
     @property
     def nbytes(self) -> int:
         """Bytes the map holds."""
+
+    @property
+    def memo_bytes(self) -> int:
+        """Bytes the searches' memo holds now (at most its budget, counted in nbytes)."""
 
     def nodes(self) -> tuple[F64, F64, F64, F64, F64, NDArray[numpy.uint8]]:
         """

@@ -88,7 +88,9 @@ circle (the arcs are circumscribed in steps of this: a few points a corner)."""
 class StaticMap:
     """The prepared static obstacles: the kernel's map and what the timing layer asks of it.
 
-    Immutable; safe to share between threads. Build it with :func:`prepare`. The timing layer
+    Immutable to its users and safe to share between threads (the kernel keeps a memo of what its
+    searches learn of the map, filled safely from any thread: ``docs/visibility.md``). Build it
+    with :func:`prepare`. The timing layer
     (:mod:`planner.timing.sipp`) searches over it through :attr:`kernel`, :attr:`origin` and
     :meth:`standing_points`; this module knows nothing of moving obstacles.
 
@@ -165,8 +167,8 @@ class StaticMap:
 
     @property
     def nbytes(self) -> int:
-        """Bytes the map holds (the kernel's, plus the standing points once computed): what a
-        cache of prepared maps counts against its budget."""
+        """Bytes the map holds (the kernel's, its memo counted at its budget, plus the standing
+        points once computed): what a cache of prepared maps counts against its budget."""
         extra = sum(a.nbytes for a in self._standing) if self._standing is not None else 0
         return int(self._kernel.nbytes) + extra
 
@@ -337,6 +339,7 @@ def prepare(
     envelope: str = "exact",
     workspace: Workspace | None = None,
     budget: Budget | None = None,
+    memo_bytes: int | None = None,
 ) -> StaticMap:
     """Prepare the static obstacles for many shortest-path queries.
 
@@ -353,6 +356,11 @@ def prepare(
         The box the robot's centre must stay in, or ``None``.
     budget:
         A deadline, checked inside the kernel while it builds the map.
+    memo_bytes:
+        What the map may keep of its queries' work for later ones (the tangents between its
+        circles and which of them are free: the map's alone, never a query's): ``None`` for 16
+        times the map itself, between 1 and 32 MiB; 0 keeps nothing. Counted in
+        :attr:`StaticMap.nbytes` at that most; a query's result never depends on it.
 
     Raises
     ------
@@ -398,6 +406,7 @@ def prepare(
             tol,
             ws,
             seconds_left(budget),
+            -1 if memo_bytes is None else max(0, int(memo_bytes)),
         )
     except _kernel.KernelTimeout:
         raise timed_out(budget) from None

@@ -4,6 +4,7 @@ reference, never longer than the paper's, symmetric, and a prepared map that ans
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ from planner import (
 from planner.checks import check_environment
 from planner.envelopes import PATH_LENGTH_BOUND as POLYGON_BOUND
 from planner.envelopes import envelope_geometry
-from planner.geometry import polyline_length
+from planner.geometry import Array, polyline_length
 from planner.model import Shape
 from planner.shortest.visibility import PATH_LENGTH_BOUND, StaticMap, path_plan, prepare, shortest_path
 from planner.timing.sipp import plan_visibility
@@ -208,6 +209,82 @@ def test_a_prepared_map_answers_many_queries_like_fresh_ones() -> None:
     for a, b in queries:
         fresh = prepare(env.obstacles, env.robot, workspace=env.workspace)
         assert _length(m, a, b) == pytest.approx(_length(fresh, a, b), rel=1e-12)
+
+
+def _free_pairs(env: Environment, m: StaticMap, count: int, seed: int) -> list[tuple[Array, Array]]:
+    """``count`` start and goal pairs where the robot may stand, anywhere in the workspace."""
+    ws = env.workspace
+    assert ws is not None
+    rng = np.random.default_rng(seed)
+    points: list[Array] = []
+    while len(points) < 2 * count:
+        p = rng.uniform((ws.min_x, ws.min_y), (ws.max_x, ws.max_y))
+        if m.point_free(p):
+            points.append(p)
+    return list(zip(points[::2], points[1::2], strict=True))
+
+
+def _answers(m: StaticMap, pairs: list[tuple[Array, Array]]) -> list[Array | None]:
+    out: list[Array | None] = []
+    for a, b in pairs:
+        try:
+            out.append(shortest_path(m, a, b)[0])
+        except NoPath:
+            out.append(None)
+    return out
+
+
+def _same(ours: list[Array | None], theirs: list[Array | None]) -> bool:
+    return all(
+        (x is None and y is None) or (x is not None and y is not None and np.array_equal(x, y))
+        for x, y in zip(ours, theirs, strict=True)
+    )
+
+
+def test_a_map_remembers_its_tangents_and_still_answers_exactly_like_one_that_keeps_nothing() -> None:
+    env = load_environment("scale-100")
+    statics = env.static_obstacles
+    keeps = prepare(statics, env.robot, workspace=env.workspace)
+    forgets = prepare(statics, env.robot, workspace=env.workspace, memo_bytes=0)
+    pairs = _free_pairs(env, keeps, 40, seed=3)
+    remembered = _answers(keeps, pairs)
+    assert keeps.kernel.memo_bytes > 0
+    assert forgets.kernel.memo_bytes == 0
+    assert keeps.nbytes > forgets.nbytes  # the memo's budget is counted from the start
+    assert _same(remembered, _answers(forgets, pairs))
+    # Asked again, the map that remembers gives the same paths, bit for bit, with fewer tests.
+    assert _same(_answers(keeps, pairs), remembered)
+    found = [(a, b) for (a, b), x in zip(pairs, remembered, strict=True) if x is not None]
+
+    def checks(m: StaticMap) -> int:
+        return sum(shortest_path(m, a, b)[1]["visibility_checks"] for a, b in found)
+
+    assert checks(keeps) < checks(forgets)
+
+
+def test_a_full_memo_keeps_its_budget_and_the_answers_stay_the_same() -> None:
+    env = load_environment("scale-100")
+    statics = env.static_obstacles
+    small = prepare(statics, env.robot, workspace=env.workspace, memo_bytes=20_000)
+    forgets = prepare(statics, env.robot, workspace=env.workspace, memo_bytes=0)
+    pairs = _free_pairs(env, small, 30, seed=5)
+    assert _same(_answers(small, pairs), _answers(forgets, pairs))
+    assert 0 < small.kernel.memo_bytes <= 20_000
+
+
+def test_threads_sharing_one_map_and_its_memo_get_the_answers_of_one_alone() -> None:
+    env = load_environment("scale-100")
+    statics = env.static_obstacles
+    shared = prepare(statics, env.robot, workspace=env.workspace)
+    pairs = _free_pairs(env, shared, 24, seed=11)
+    alone = _answers(prepare(statics, env.robot, workspace=env.workspace, memo_bytes=0), pairs)
+    # The kernel releases the GIL while it searches: four threads fill the memo at once, each
+    # asking the queries in another order.
+    orders = [pairs[k:] + pairs[:k] for k in (0, 6, 12, 18)]
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(lambda order: _answers(shared, order), orders))
+    for k, got in zip((0, 6, 12, 18), results, strict=True):
+        assert _same(got, alone[k:] + alone[:k])
 
 
 def test_the_map_offers_free_standing_points_around_its_corners() -> None:

@@ -219,8 +219,11 @@ def test_plan_bytes_plans_a_scenario() -> None:
 
 
 def _without_compute(outcome: core.Outcome) -> tuple[int, dict[str, Any]]:
+    """The answer less what measures the work: its time, and its counters (a cached map's memo
+    saves the second request the obstacle tests the first one made)."""
     document = dict(outcome.document)
     document.pop("compute_ms", None)
+    document.pop("stats", None)
     return outcome.status, document
 
 

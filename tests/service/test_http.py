@@ -545,6 +545,8 @@ def test_a_small_plan_skips_the_thread_hop_and_answers_the_same(
         assert len(hops) == (1 if inline else 2)  # only the moving obstacle's plan hopped, at 32
     for a, b in zip(*answers, strict=True):
         assert a.pop("compute_ms") > 0 and b.pop("compute_ms") > 0
+        # The work counters differ: the second client's map was cached with its memo filled.
+        assert a.pop("stats").keys() == b.pop("stats").keys()
         assert a == b
 
 
