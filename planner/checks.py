@@ -21,6 +21,7 @@ a vertex is not blocked.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -37,7 +38,7 @@ def _how_far(signed: float) -> str:
     return f"{signed:.6g} m from" if signed >= 0 else f"{-signed:.6g} m deep inside"
 
 
-@dataclass(frozen=True, slots=True, eq=False)
+@dataclass(frozen=True, eq=False)
 class StaticShapes:
     """The static obstacles of an environment as :func:`check_environment` found them valid, with
     their GEOS geometries built: what it needs of them again for each query sharing the static part.
@@ -50,12 +51,19 @@ class StaticShapes:
     rings: NDArray[np.object_]
     boundaries: NDArray[np.object_]
 
+    @cached_property
+    def index(self) -> shapely.STRtree:
+        """A tree of the polygons, built on the first query that shares them: a query then measures
+        only those near its start and goal (a thousand polygons cost 4 ms to measure, the tree's
+        lookup some microseconds). Built twice at worst, by two threads at once: harmless."""
+        return shapely.STRtree(self.rings)
+
     @property
     def nbytes(self) -> int:
         """An estimate of the memory held: each coordinate twice (ring and boundary), plus a few
-        hundred bytes per GEOS geometry."""
+        hundred bytes per GEOS geometry (and its place in the tree)."""
         vertices = int(shapely.get_num_coordinates(self.rings).sum()) if len(self.rings) else 0
-        return 2 * 16 * vertices + 400 * len(self.rings) + 8 * len(self.kinds)
+        return 2 * 16 * vertices + 500 * len(self.rings) + 8 * len(self.kinds)
 
 
 def check_environment(env: Environment, *, static: StaticShapes | None = None) -> StaticShapes:
@@ -106,6 +114,16 @@ def check_environment(env: Environment, *, static: StaticShapes | None = None) -
             rings[moving] = _check_polygons([polygons[k] for k in moving])
             boundaries[moving] = shapely.boundary(rings[moving])
         _check_circles([(i, o) for i, o in circles if o.trajectory is not None])
+        # Only polygons within reach of the start or goal can block them: the moving ones, and
+        # the static ones the tree finds within radius + clearance (touching or containing).
+        near = ~still
+        if len(static.rings):
+            ends = shapely.points([env.start, env.goal])
+            hits = static.index.query(ends, predicate="dwithin", distance=robot.safety)[1]
+            near[np.flatnonzero(still)[hits]] = True
+        if env.obstacles:
+            _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries, near))
+        return static
     if env.obstacles:
         _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries))
     return static
@@ -183,18 +201,24 @@ def _signed_distances(
     circles: list[tuple[int, Obstacle]],
     rings: NDArray[np.object_],
     boundaries: NDArray[np.object_],
+    near: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
     """``(len(env.obstacles), 2)``: the signed distance of the start and the goal to each obstacle
     (outside, the distance; inside, minus the distance to the boundary); ``rings`` and
-    ``boundaries`` are the ``polygons``' GEOS geometries."""
+    ``boundaries`` are the ``polygons``' GEOS geometries. ``near``: measure only these polygons
+    (the others are known to be farther than radius + clearance: infinity)."""
     distances = np.empty((len(env.obstacles), 2))
-    if polygons:
+    rows = np.array([i for i, _ in polygons], dtype=np.intp)
+    if near is not None:
+        distances[rows[~near]] = np.inf
+        rows, rings, boundaries = rows[near], rings[near], boundaries[near]
+    if len(rows):
         points = shapely.points([env.start, env.goal])
         depth = shapely.distance(boundaries[:, None], points[None, :])
         inside = shapely.contains_xy(
             rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
         )
-        distances[[i for i, _ in polygons]] = np.where(inside, -depth, depth)
+        distances[rows] = np.where(inside, -depth, depth)
     if circles:
         discs = [o.shape for _, o in circles if isinstance(o.shape, Circle)]
         centres = np.array([c.center for c in discs])

@@ -70,6 +70,28 @@ def test_any_start_and_goal_are_judged_alike_with_the_static_shapes(
     assert _outcome(query, shapes_) == _outcome(query)
 
 
+@pytest.mark.parametrize("gap", [-0.05, -2e-6, -5e-7, 0.0, 5e-7, 2e-6, 0.05])
+@pytest.mark.parametrize("robot_size", [0.3, 0.0])
+def test_ends_at_the_safety_distance_of_a_static_polygon_are_judged_alike(
+    gap: float, robot_size: float
+) -> None:
+    """With static shapes, only the polygons the tree finds within radius + clearance are
+    measured: an end just inside, at, or just outside that distance (or the touching tolerance
+    around it, or inside the polygon for a point robot) is judged as without them."""
+    square = polygon([[2.0, 2.0], [4.0, 2.0], [4.0, 4.0], [2.0, 4.0]])
+    others = tuple(Obstacle(f"c{k}", Circle(np.array([8.0 + k, 8.0]), 0.2)) for k in range(3))
+    robot = planner.Robot(robot_size, 0.0, 1.0)
+    far = (9.0, 1.0)
+    shapes_ = check_environment(Environment(robot, far, far, (Obstacle("sq", square), *others)))
+    for end in ("start", "goal"):
+        p = (4.0 + robot_size + gap, 3.0)
+        at = {"start": p, "goal": far} if end == "start" else {"start": far, "goal": p}
+        query = Environment(robot, at["start"], at["goal"], (Obstacle("sq", square), *others))
+        outcome = _outcome(query, shapes_)
+        assert outcome == _outcome(query)
+        assert (outcome is not None) == (gap < -1e-6), outcome  # blocked only beyond the tolerance
+
+
 @settings(max_examples=60, deadline=None)
 @given(environments(max_static=4, max_moving=0), st.integers(0, 4))
 def test_a_bad_moving_polygon_is_still_refused_with_the_static_shapes(env: Environment, at: int) -> None:
