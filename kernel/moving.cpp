@@ -534,8 +534,7 @@ void Movers::polygon_regions(const ConvexPart& part, V2 a, V2 u, double length, 
         return;
     }
     tb = std::min(tb, kTimeCap);
-    // Scratch polygons, kept per thread: a search clips thousands of them.
-    thread_local std::vector<V2> poly, scratch;
+    std::vector<V2>&poly = out.clip_poly, &scratch = out.clip_out;
     poly.clear();
     double det = cross(w, u);  // the map (s, t) -> x is invertible when the obstacle crosses the leg
     if (std::fabs(det) > 1e-6) {
@@ -599,7 +598,7 @@ void Movers::disc_regions(const DiscPart& disc, V2 a, V2 u, double length, V2 of
         if (!(h2 > 0)) return;
         double h = std::sqrt(h2);
         // |s + along - wu (t - ta)| < h
-        thread_local std::vector<V2> poly, scratch;
+        std::vector<V2>&poly = out.clip_poly, &scratch = out.clip_out;
         poly.assign({{0, ta}, {length, ta}, {length, tb}, {0, tb}});
         clip_convex(poly, {1, -wu}, h - along - wu * ta, scratch);
         if (poly.size() >= 3) clip_convex(poly, {-1, wu}, h + along + wu * ta, scratch);

@@ -94,6 +94,9 @@ class LegRegions {
   public:
     std::vector<Region> regions;
     std::vector<V2> pool;  // (s, t) vertices of the polygon regions
+    // Scratch of Movers::leg_regions while it clips the regions' polygons (a search clips
+    // thousands: kept here, with the regions it reuses, rather than allocated each time).
+    std::vector<V2> clip_poly, clip_out;
 
     void add_polygon(Region r, const std::vector<V2>& poly);
     // Smallest arc length of region k (where a robot coming from s = 0 would first meet it).

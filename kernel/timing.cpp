@@ -9,6 +9,11 @@
 namespace detour {
 
 std::vector<Window> merge_windows(std::vector<Window> w) {
+    merge_windows_in_place(w);
+    return w;
+}
+
+void merge_windows_in_place(std::vector<Window>& w) {
     std::sort(w.begin(), w.end(), [](const Window& a, const Window& b) {
         return std::tie(a.lo, a.hi, a.mover) < std::tie(b.lo, b.hi, b.mover);
     });
@@ -22,15 +27,18 @@ std::vector<Window> merge_windows(std::vector<Window> w) {
         }
     }
     w.resize(kept);
-    return w;
 }
 
-std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from) {
+namespace {
+
+// safe_intervals, merging `forbidden` in place.
+std::vector<SafeInterval> safe_intervals_of(std::vector<Window>& forbidden, double t_from) {
+    merge_windows_in_place(forbidden);
     std::vector<SafeInterval> out;
     out.reserve(forbidden.size() + 1);
     double t = t_from;
     int32_t blame = -1;
-    for (const Window& x : merge_windows(std::move(forbidden))) {
+    for (const Window& x : forbidden) {
         if (x.hi <= t) continue;
         if (x.lo > t) out.push_back({t, x.lo, blame});
         t = std::max(t, x.hi);
@@ -40,14 +48,21 @@ std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t
     return out;
 }
 
+}  // namespace
+
+std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from) {
+    return safe_intervals_of(forbidden, t_from);
+}
+
 std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from) {
+    // Scratch kept per thread: a search asks this of every stopping point.
     thread_local std::vector<Movers::Interval> raw;
+    thread_local std::vector<Window> w;
     raw.clear();
     movers.standing(p, t_from, raw);
-    std::vector<Window> w;
-    w.reserve(raw.size());
+    w.clear();
     for (const auto& x : raw) w.push_back({x.lo, x.hi, x.mover});
-    return safe_intervals(std::move(w), t_from);
+    return safe_intervals_of(w, t_from);
 }
 
 Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double speed, double tol, double t_from,
@@ -60,6 +75,7 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     thread_local std::vector<double> cuts;
     thread_local std::vector<std::pair<int64_t, double>> groups;
     thread_local LegRegions leg;
+    thread_local std::vector<Window> hop;
     for (size_t i = 0; i + 1 < n; ++i) {
         if (deadline.expired()) throw Expired{};
         V2 a = polyline[i], b = polyline[i + 1];
@@ -80,18 +96,20 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
         std::sort(cuts.begin(), cuts.end());
         cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
         V2 u = (1.0 / length) * (b - a);
+        size_t more = ch.pts.size() + cuts.size() + 1;
+        ch.pts.reserve(more), ch.s.reserve(more), ch.vertex.reserve(more), ch.windows.reserve(more);
         for (size_t j = 0; j < cuts.size(); ++j) {
             double s0 = cuts[j], s1 = j + 1 < cuts.size() ? cuts[j + 1] : length;
             ch.pts.push_back(a + s0 * u);
             ch.s.push_back(s_base + s0);
             ch.vertex.push_back(j == 0);
-            std::vector<Window> hop;
-            hop.reserve(leg.regions.size());
+            hop.clear();
             for (const Region& r : leg.regions) {
                 double lo, hi;
                 if (leg.departures(r, s0, s1, speed, lo, hi)) hop.push_back({lo, hi, r.mover});
             }
-            ch.windows.push_back(merge_windows(std::move(hop)));
+            merge_windows_in_place(hop);
+            ch.windows.emplace_back(hop.begin(), hop.end());  // exactly sized; none when free
         }
         s_base += length;
     }

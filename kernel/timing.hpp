@@ -36,6 +36,7 @@ struct SafeInterval {
 
 // Union of open intervals, sorted; touching intervals stay separate (their common end is free).
 std::vector<Window> merge_windows(std::vector<Window> w);
+void merge_windows_in_place(std::vector<Window>& w);
 // Closed safe intervals from t_from on (complement of `forbidden`).
 std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from);
 // The safe intervals of standing at p.
