@@ -317,13 +317,26 @@ def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[
     side), not of its largest coordinate: coordinates reach the kernel relative to the centre, so
     a small scene far from the origin keeps a tolerance relative to its own features.
     """
-    boxes = [sh.bounds for sh in shapes]
+    # All vertices in one array, all discs in another: one reduction each, not one per shape.
+    lo: list[Array] = []
+    hi: list[Array] = []
+    vertices = [sh.vertices for sh in shapes if not isinstance(sh, Circle)]
+    if vertices:
+        v = np.concatenate(vertices)
+        lo.append(v.min(axis=0))
+        hi.append(v.max(axis=0))
+    discs = [sh for sh in shapes if isinstance(sh, Circle)]
+    if discs:
+        c = np.array([d.center for d in discs], dtype=np.float64)
+        r = np.array([d.radius for d in discs], dtype=np.float64)[:, None]
+        lo.append((c - r).min(axis=0))
+        hi.append((c + r).max(axis=0))
     if workspace is not None:
-        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
-    if not boxes:
+        lo.append(np.array([workspace.min_x, workspace.min_y]))
+        hi.append(np.array([workspace.max_x, workspace.max_y]))
+    if not lo:
         return tolerance(1.0), np.zeros(2)
-    b = np.asarray(boxes, dtype=np.float64)
-    x0, y0, x1, y1 = float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max())
+    (x0, y0), (x1, y1) = np.min(lo, axis=0).tolist(), np.max(hi, axis=0).tolist()
     return tolerance(max(x1 - x0, y1 - y0)), np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
 
 
@@ -377,18 +390,18 @@ def prepare(
     discs: list[tuple[float, float, float]] = []
     for sh in shapes:
         if envelope == "box":
-            polygons.append(box_envelope(sh, safety) - origin)
+            polygons.append(box_envelope(sh, safety))
         elif isinstance(sh, Circle):
             discs.append((float(sh.center[0] - origin[0]), float(sh.center[1] - origin[1]), sh.radius))
         else:
-            polygons.append(np.asarray(sh.vertices) - origin)
+            polygons.append(sh.vertices)
     # Below the touching tolerance the robot plans as a point (and on boxes, which already hold
     # the safety distance, always).
     kernel_safety = 0.0 if envelope == "box" or safety < TOUCH_TOL else safety
     counts = [len(p) for p in polygons]
     offsets = np.zeros(len(polygons) + 1, dtype=np.int32)
     np.cumsum(counts, out=offsets[1:])
-    verts = np.vstack(polygons) if polygons else np.zeros((0, 2))
+    verts = np.vstack(polygons) - origin if polygons else np.zeros((0, 2))
     ws = None
     if workspace is not None:
         ws = (
