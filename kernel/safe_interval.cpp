@@ -80,9 +80,31 @@ class Graph {
     // Candidate successors of vertex i: the standing points a segment from i is tangent to (at
     // both ends when i is one itself), the goal and the nearest side-step points. Whether the
     // segment is free of static obstacles is asked only when the search gets to it (free()).
-    const std::vector<int32_t>& neighbours(int32_t i, Deadline& deadline) {
-        if (done_[i]) return nbrs_[i];
-        std::vector<int32_t>& out = nbrs_[i];
+    // i's neighbour at `pos` in the order of their edges' keys less the departure (|p - q| +
+    // |q - goal|, ties by index), or -1 past the last: a state offers them one at a time behind a
+    // cursor instead of pushing them all, and reads few, so they are sorted only as far as read
+    // (the rest wait in a min-heap).
+    int32_t neighbour(int32_t i, int32_t pos, Deadline& deadline) {
+        Neighbours& nb = neighbours(i, deadline);
+        while (static_cast<int32_t>(nb.sorted.size()) <= pos && !nb.rest.empty()) {
+            std::pop_heap(nb.rest.begin(), nb.rest.end(), std::greater<std::pair<double, int32_t>>());
+            nb.sorted.push_back(nb.rest.back().second);
+            nb.rest.pop_back();
+        }
+        return pos < static_cast<int32_t>(nb.sorted.size()) ? nb.sorted[pos] : -1;
+    }
+
+    struct Neighbours {
+        std::vector<int32_t> sorted;
+        std::vector<std::pair<double, int32_t>> rest;
+    };
+
+    Neighbours& neighbours(int32_t i, Deadline& deadline) {
+        Neighbours& nb = nbrs_[i];
+        if (done_[i]) return nb;
+        thread_local std::vector<int32_t> found;
+        std::vector<int32_t>& out = found;
+        out.clear();
         V2 p = pts_[i];
         bool on_map = is_static(i);
         for (size_t j = 0; j < n_static_; ++j) {
@@ -95,15 +117,12 @@ class Graph {
         if (i != 1) out.push_back(1);
         nearest(i, extra_grid_, static_cast<int32_t>(2 + n_static_), kExtraNeighbours, out);
         nearest(i, trail_grid_, static_cast<int32_t>(2 + n_static_ + n_extra_), kTrailNeighbours, out);
-        // In the order of their edges' keys less the departure (|p - q| + |q - goal|): a state
-        // offers them one at a time behind a cursor instead of pushing them all.
-        std::vector<std::pair<double, int32_t>> keyed;
+        std::vector<std::pair<double, int32_t>>& keyed = nb.rest;
         keyed.reserve(out.size());
         for (int32_t v : out) keyed.push_back({norm(pts_[v] - p) + norm(pts_[v] - pts_[1]), v});
-        std::sort(keyed.begin(), keyed.end());
-        for (size_t q = 0; q < keyed.size(); ++q) out[q] = keyed[q].second;
+        std::make_heap(keyed.begin(), keyed.end(), std::greater<std::pair<double, int32_t>>());
         done_[i] = 1;
-        return out;
+        return nb;
     }
 
     // The points [from, to) on a grid like the map's (items are indices from `from`).
@@ -191,7 +210,7 @@ class Graph {
     std::vector<V2> pts_;
     size_t n_static_, n_extra_ = 0;
     Grid extra_grid_, trail_grid_;  // side-step and trail points, for nearest()
-    std::vector<std::vector<int32_t>> nbrs_;
+    std::vector<Neighbours> nbrs_;
     std::vector<uint8_t> done_;
     std::vector<double> thr_;
     std::vector<std::vector<SafeInterval>> safe_;
@@ -258,9 +277,8 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
         // The edge from state (i, k), expanded at t, to i's neighbour at pos, if it can beat `upper`.
         auto offer = [&](int32_t i, int32_t k, double t, int32_t pos) {
-            const std::vector<int32_t>& nbrs = g.neighbours(i, deadline);
-            if (pos >= static_cast<int32_t>(nbrs.size())) return;
-            int32_t nb = nbrs[pos];
+            int32_t nb = g.neighbour(i, pos, deadline);
+            if (nb < 0) return;
             double f = t + norm(g.at(nb) - g.at(i)) / in.speed + h(nb);
             if (f < in.upper) heap.push({f, t, i, k, -1, pos});  // the rest come later still
         };
@@ -273,7 +291,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             heap.pop();
             uint64_t here = key(i, k);
             if (pos >= 0) {
-                j = g.neighbours(i, deadline)[pos];
+                j = g.neighbour(i, pos, deadline);
                 offer(i, k, arrival, pos + 1);
             }
             if (j >= 0) {
