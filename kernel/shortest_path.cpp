@@ -193,6 +193,8 @@ class Search {
     std::vector<Label> labels_;
     std::priority_queue<Entry> heap_;
     std::unordered_map<uint64_t, BandView> bands_cache_;
+    std::vector<Tangent> found_;  // a band being gathered (scratch, reused)
+    std::vector<uint8_t> sectors_;
     std::unordered_map<uint64_t, int8_t> segment_ok_;  // segments to the goal
     std::unordered_map<uint64_t, int32_t> closed_;         // edge -> settled label
     std::unordered_map<uint64_t, std::vector<int32_t>> at_;  // (node, sigma) -> settled labels
@@ -220,10 +222,9 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     if (v < n_) view.band = memo.find(v, sigma, b);
     if (!view.band) {
         view.own = std::make_unique<TangentBand>();
-        std::vector<Tangent> found;
-        std::vector<uint8_t> sectors;
-        gather(v, sigma, b, found, sectors);
-        view.own->seal(found, sectors);
+        found_.clear(), sectors_.clear();
+        gather(v, sigma, b, found_, sectors_);
+        view.own->seal(found_, sectors_);
         if (v < n_) view.band = memo.keep(v, sigma, b, view.own);  // the start's is the query's own
         if (!view.band) view.band = view.own.get();
         if (view.band != view.own.get()) view.own.reset();
