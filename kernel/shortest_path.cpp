@@ -219,13 +219,16 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     if (hit != bands_cache_.end()) return hit->second;
     BandView view;
     TangentMemo& memo = m_.tangent_memo();
-    if (v < n_) view.band = memo.find(v, sigma, b);
+    // The start's band is the query's own; so would be a band beyond the memo's slots (a grid of
+    // more than 3 * 2^30 cells a side: none is ever built, but the slots are counted).
+    const bool shared = v < n_ && b < TangentMemo::kMaxBands;
+    if (shared) view.band = memo.find(v, sigma, b);
     if (!view.band) {
         view.own = std::make_unique<TangentBand>();
         found_.clear(), sectors_.clear();
         gather(v, sigma, b, found_, sectors_);
         view.own->seal(found_, sectors_);
-        if (v < n_) view.band = memo.keep(v, sigma, b, view.own);  // the start's is the query's own
+        if (shared) view.band = memo.keep(v, sigma, b, view.own);
         if (!view.band) view.band = view.own.get();
         if (view.band != view.own.get()) view.own.reset();
     }

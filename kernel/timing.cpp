@@ -96,8 +96,10 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
         std::sort(cuts.begin(), cuts.end());
         cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
         V2 u = (1.0 / length) * (b - a);
-        size_t more = ch.pts.size() + cuts.size() + 1;
-        ch.pts.reserve(more), ch.s.reserve(more), ch.vertex.reserve(more), ch.windows.reserve(more);
+        // Room for this leg's points, growing geometrically (a long polyline has many legs).
+        size_t more = std::max(ch.pts.size() + cuts.size() + 1, 2 * ch.pts.capacity());
+        if (ch.pts.size() + cuts.size() + 1 > ch.pts.capacity())
+            ch.pts.reserve(more), ch.s.reserve(more), ch.vertex.reserve(more), ch.windows.reserve(more);
         for (size_t j = 0; j < cuts.size(); ++j) {
             double s0 = cuts[j], s1 = j + 1 < cuts.size() ? cuts[j + 1] : length;
             ch.pts.push_back(a + s0 * u);
