@@ -523,10 +523,7 @@ PathResult Search::run() {
             for (int tries = 0; tries < 12; ++tries) {
                 arc_pts.clear();
                 circumscribe(arc, step, arc_pts);
-                bool ok = true;
-                for (size_t q = 0; ok && q + 1 < arc_pts.size(); ++q)
-                    ok = m_.segment_free(arc_pts[q], arc_pts[q + 1], m_.need(), scratch_);
-                if (ok) break;
+                if (m_.polyline_free(arc_pts, m_.need(), scratch_)) break;
                 step *= 0.5;
             }
             arc_pts.back() = L.from;  // exactly where the tested segment leaves

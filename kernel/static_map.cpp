@@ -283,6 +283,37 @@ bool StaticMap::segment_free(V2 a, V2 b, double thr, Scratch& scratch) const {
     });
 }
 
+bool StaticMap::polyline_free(const std::vector<V2>& pts, double thr, Scratch& scratch) const {
+    if (point_mode_ || pts.size() < 3) {  // a point robot's test marks polygons per segment
+        for (size_t k = 0; k + 1 < pts.size(); ++k)
+            if (!segment_free(pts[k], pts[k + 1], thr, scratch)) return false;
+        return true;
+    }
+    double x0 = pts[0].x, y0 = pts[0].y, x1 = x0, y1 = y0;
+    for (V2 p : pts) {
+        if (!in_workspace(p)) return false;  // the workspace is a box: a segment is in it if its ends are
+        x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    }
+    // A feature that comes within thr of a segment is held by a cell the segment crosses (cells
+    // hold features over their bounds grown by more than thr), so by a cell of the box.
+    scratch.begin(feature_count() + offsets_.size());
+    scratch.near.clear();
+    const size_t n_feat = feature_count();
+    for (int j = grid_.cy(y0); j <= grid_.cy(y1); ++j)
+        for (int i = grid_.cx(x0); i <= grid_.cx(x1); ++i)
+            for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
+                if (scratch.seen[*f] == scratch.stamp) continue;
+                scratch.seen[*f] = scratch.stamp;
+                if (static_cast<size_t>(*f) < n_feat) scratch.near.push_back(*f);
+            }
+    for (size_t k = 0; k + 1 < pts.size(); ++k) {
+        ++scratch.checks;
+        for (int32_t f : scratch.near)
+            if (feature_blocks(f, pts[k], pts[k + 1], thr, scratch)) return false;
+    }
+    return true;
+}
+
 bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
     if (arc.sweep <= 0 || arc.r <= 0) return true;
     if (point_mode_) {  // a circle obstacle's boundary: test the polyline that will be emitted

@@ -116,6 +116,7 @@ struct Expired {};  // thrown inside the kernel when a Deadline expires; never c
 // Per-query scratch of the segment tests (dedupes features met in several cells).
 struct Scratch {
     std::vector<uint32_t> seen;
+    std::vector<int32_t> near;  // features near a polyline (polyline_free)
     uint32_t stamp = 0;
     uint64_t checks = 0;
     void begin(size_t n) {
@@ -140,6 +141,9 @@ class StaticMap {
     // Is segment a b free? `thr` is the clearance it must keep (the map's `need()` for ordinary
     // segments; less for one that leaves a start touching an obstacle).
     bool segment_free(V2 a, V2 b, double thr, Scratch& scratch) const;
+    // Is every segment of the polyline free (as segment_free)? The features near its bounding box
+    // are gathered once for all its segments: for the short pieces of a circumscribed arc.
+    bool polyline_free(const std::vector<V2>& pts, double thr, Scratch& scratch) const;
     // Is the arc free (clearance `need()` from every obstacle, inside the workspace)?
     bool arc_free(const Arc& arc, Scratch& scratch) const;
     // Is p outside every forbidden region (touching allowed) and inside the workspace?

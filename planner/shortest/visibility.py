@@ -113,7 +113,17 @@ class StaticMap:
         The compiled map (``planner._kernel.StaticMap``), in the map's frame.
     """
 
-    __slots__ = ("envelope", "safety", "tol", "workspace", "_kernel", "_origin", "_standing", "_lock")
+    __slots__ = (
+        "envelope",
+        "safety",
+        "tol",
+        "workspace",
+        "_kernel",
+        "_origin",
+        "_origin_xy",
+        "_standing",
+        "_lock",
+    )
 
     def __init__(
         self,
@@ -127,6 +137,7 @@ class StaticMap:
     ) -> None:
         self._kernel = kernel
         self._origin = _frozen(origin)
+        self._origin_xy = (float(self._origin[0]), float(self._origin[1]))
         self.envelope = envelope
         self.safety = safety
         self.tol = tol
@@ -186,38 +197,40 @@ class StaticMap:
         self, start: Array, goal: Array, budget: Budget | None = None
     ) -> tuple[Array, dict[str, int]]:
         """See :func:`shortest_path`."""
-        s = np.asarray(start, dtype=np.float64).reshape(2)
-        g = np.asarray(goal, dtype=np.float64).reshape(2)
+        # Plain floats, not numpy scalars: this is on every query's path (a robot's loop asks a
+        # prepared map for paths in a tenth of a millisecond, where each numpy call costs a µs).
+        sx, sy = _xy(start)
+        gx, gy = _xy(goal)
         stats = {"vertices": self.node_count, "expansions": 0, "visibility_checks": 0}
-        if s[0] == g[0] and s[1] == g[1]:
-            if not self.in_workspace(s):
-                raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
-            return as_points([s]), stats
-        if float(np.hypot(*(g - s))) <= self.tol:
+        if sx == gx and sy == gy:
+            if not self.in_workspace((sx, sy)):
+                raise NoPath("start or goal lies outside the workspace", point=(sx, sy))
+            return as_points([(sx, sy)]), stats
+        if math.hypot(gx - sx, gy - sy) <= self.tol:
             # Closer than the tolerance: the search's tangents have no direction there, and the
             # straight step is the answer wherever the two points may stand.
-            for p in (s, g):
+            for p in ((sx, sy), (gx, gy)):
                 if not self.in_workspace(p):
-                    raise NoPath("start or goal lies outside the workspace", point=(float(p[0]), float(p[1])))
-            return as_points([s, g]), stats
-        a, b = s - self._origin, g - self._origin
+                    raise NoPath("start or goal lies outside the workspace", point=p)
+            return as_points([(sx, sy), (gx, gy)]), stats
+        ox, oy = self._origin_xy
         try:
             status, pts, _, expansions, pushes, checks = self._kernel.shortest_path(
-                float(a[0]), float(a[1]), float(b[0]), float(b[1]), seconds_left(budget)
+                sx - ox, sy - oy, gx - ox, gy - oy, seconds_left(budget)
             )
         except _kernel.KernelTimeout:
             raise timed_out(budget) from None
         stats.update(expansions=int(expansions), pushes=int(pushes), visibility_checks=int(checks))
         if status == 3:
-            raise NoPath("start or goal lies outside the workspace", point=(float(s[0]), float(s[1])))
+            raise NoPath("start or goal lies outside the workspace", point=(sx, sy))
         if status != 0:
-            raise NoPath(
-                "the goal cannot be reached: every way is blocked by obstacles",
-                point=(float(g[0]), float(g[1])),
-            )
-        out = np.asarray(pts) + self._origin
-        out[0], out[-1] = s, g  # exactly the given points, whatever the translation rounded
-        return as_points(out), stats
+            raise NoPath("the goal cannot be reached: every way is blocked by obstacles", point=(gx, gy))
+        out: Array = pts  # the kernel's own new array: moved back to the caller's frame in place
+        out += self._origin
+        out[0] = sx, sy  # exactly the given points, whatever the translation rounded
+        out[-1] = gx, gy
+        out.setflags(write=False)
+        return out, stats
 
     def in_workspace(self, p: Array | Sequence[float]) -> bool:
         """Is ``p`` inside the workspace (within ``tol``), or is there none?"""
@@ -268,6 +281,14 @@ class StaticMap:
             return need
         q = p - self._origin
         return min(need, float(self._kernel.clearance(float(q[0]), float(q[1]), self.safety)) - self.tol)
+
+
+def _xy(p: Array | Sequence[float]) -> tuple[float, float]:
+    """A point as two floats (a tuple's directly: the planners pass tuples)."""
+    if isinstance(p, tuple) and len(p) == 2:
+        return float(p[0]), float(p[1])
+    a = np.asarray(p, dtype=np.float64).reshape(2)
+    return float(a[0]), float(a[1])
 
 
 def _frozen(a: Array) -> Array:
