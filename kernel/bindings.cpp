@@ -152,7 +152,7 @@ NB_MODULE(_kernel, m) {
         .def_static("build", &build, "vertices"_a, "offsets"_a, "discs"_a, "safety"_a, "tol"_a,
                     "workspace"_a.none(), "seconds"_a, "memo_bytes"_a = -1,
                     "Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what "
-                    "the searches' memo may hold (negative: 16 times the map, 1 to 32 MiB).")
+                    "the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB).")
         .def_prop_ro("memo_bytes", [](const detour::StaticMap& s) { return s.tangent_memo().bytes(); },
                      "Bytes the searches' memo holds now (at most its budget, counted in nbytes).")
         .def_prop_ro("point_mode", &detour::StaticMap::point_mode)

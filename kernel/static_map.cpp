@@ -175,10 +175,11 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
         nb = {std::min(nb.x0, nd.c.x), std::min(nb.y0, nd.c.y), std::max(nb.x1, nd.c.x), std::max(nb.y1, nd.c.y)};
     }
     node_grid_ = build_grid(node_boxes, nb, 1e-9, deadline);
-    // By default the memo may hold 16 times the map itself (a query on a 1,000-obstacle map
-    // gathers some 130,000 tangents, 4 MB), at least 1 MiB and at most 32 MiB.
+    // By default the memo may hold 64 times the map itself, at least 1 MiB and at most 32 MiB: a
+    // first query on a 1,000-obstacle map (0.6 MB) gathers some 130,000 tangents, 4 MB, and 16
+    // times the map filled within a few queries (later ones then 20 % slower than with room).
     constexpr size_t kMiB = size_t{1} << 20;
-    size_t budget = memo_bytes >= 0 ? static_cast<size_t>(memo_bytes) : std::clamp(16 * structure_bytes(), kMiB, 32 * kMiB);
+    size_t budget = memo_bytes >= 0 ? static_cast<size_t>(memo_bytes) : std::clamp(64 * structure_bytes(), kMiB, 32 * kMiB);
     memo_.reset(nodes_.size(), budget);
 }
 

@@ -32,7 +32,7 @@ class StaticMap:
     ) -> StaticMap:
         """
         Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what
-        the searches' memo may hold (negative: 16 times the map, 1 to 32 MiB).
+        the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB).
         """
 
     @property

@@ -392,7 +392,7 @@ def prepare(
         A deadline, checked inside the kernel while it builds the map.
     memo_bytes:
         What the map may keep of its queries' work for later ones (the tangents between its
-        circles and which of them are free: the map's alone, never a query's): ``None`` for 16
+        circles and which of them are free: the map's alone, never a query's): ``None`` for 64
         times the map itself, between 1 and 32 MiB; 0 keeps nothing. Counted in
         :attr:`StaticMap.nbytes` at that most; a query's result never depends on it.
 
