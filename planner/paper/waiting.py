@@ -82,10 +82,17 @@ STILL = 1e-15
 paper's steps divide by its speed (a speed of 1e-308 m/s made a wait of 1e308 s)."""
 
 
+PARALLEL = 1e-12
+"""Lines within this angle (radians) of parallel are read as parallel: they would meet, if at all,
+a trillion times their separation away (a velocity with a denormal component, 5e-324 m/s across
+the robot's line, put the meeting at 1e324 and overflowed)."""
+
+
 def _line_intersection(p: Array, r: Array, q: Array, s: Array) -> tuple[float, float] | None:
-    """Parameters ``(t, u)`` with ``p + t r == q + u s``, or ``None`` for parallel lines."""
+    """Parameters ``(t, u)`` with ``p + t r == q + u s``, or ``None`` for parallel lines (within
+    :data:`PARALLEL`)."""
     denom = r[0] * s[1] - r[1] * s[0]
-    if denom == 0.0:
+    if abs(denom) <= PARALLEL * float(np.hypot(*r)) * float(np.hypot(*s)):
         return None
     qp = q - p
     return (qp[0] * s[1] - qp[1] * s[0]) / denom, (qp[0] * r[1] - qp[1] * r[0]) / denom

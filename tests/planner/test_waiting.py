@@ -92,6 +92,22 @@ def test_an_obstacle_driving_head_on_along_the_line_is_side_stepped() -> None:
     assert any(w.obstacle_id == "oncoming" for w in result.waits)
 
 
+@pytest.mark.parametrize("drift", [5e-324, 1e-300, 1e-13])
+def test_an_obstacle_all_but_parallel_to_the_line_is_read_as_parallel(drift: float) -> None:
+    """A velocity within 1e-12 rad of the robot's line (here a tiny, even denormal, sideways
+    component) meets it, if at all, absurdly far away: it is side-stepped like the head-on one,
+    and the meeting point is not computed (at 5e-324 m/s across it overflowed)."""
+    oncoming = Obstacle(
+        "oncoming", Circle(as_points([[14.0, 0.0]])[0], 0.5), Trajectory.from_velocity((-1.0, drift), None)
+    )
+    behind = Obstacle(  # the case Hypothesis found: beside the line, going the same way
+        "beside", Circle(as_points([[1.0, -1.0]])[0], 0.1), Trajectory.from_velocity((1.0, drift), None)
+    )
+    env = Environment(ROBOT, (0.0, 0.0), (10.0, 0.0), (oncoming, behind))
+    result = direction(env)
+    assert any(w.obstacle_id == "oncoming" for w in result.waits)
+
+
 def test_an_obstacle_that_grazes_the_line_before_the_instant_is_still_avoided() -> None:
     # A slow obstacle moving along the line ahead of the robot, in the same direction.
     ahead = Obstacle(
