@@ -586,10 +586,83 @@ FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
             ],
         },
     ),
+    # 6. A concave mover parks on the way at 2.75 s while another drives off: visibility arrives at
+    #    8.49 s, the reference at 6.97 s (22 % later). Found by the soak of 2026-12-18; the previous
+    #    stop's commit arrives at 8.49 s too: the graph has no vertex for the better way round.
+    "later-than-the-reference-round-a-parked-concave-mover": (
+        "d",
+        {
+            "robot": {"radius": 0.2555498182862701, "clearance": 0.0, "speed": 0.7019711944072187},
+            "start": [6.912598318610161, 6.9781925158463824],
+            "goal": [5.58951032299638, 2.901764309042948],
+            "obstacles": [
+                {
+                    "id": "static-0",
+                    "shape": {
+                        "type": "polygon",
+                        "points": [
+                            [5.147393194141199, 5.769346942663763],
+                            [4.497439619579414, 5.242250810302185],
+                            [5.4950498367738065, 4.518315396543901],
+                            [6.053925274146909, 5.4210921012412365],
+                        ],
+                    },
+                },
+                {
+                    "id": "static-1",
+                    "shape": {"type": "circle", "center": [5.912119772060558, 8.5], "radius": 1.0},
+                },
+                {
+                    "id": "parks_on_path-0",
+                    "shape": {
+                        "type": "polygon",
+                        "points": [
+                            [4.970059135784486, 7.446401246587661],
+                            [4.602838452827876, 7.463615155850347],
+                            [4.013099926665053, 7.267303212507562],
+                            [4.159618197507239, 6.635557768426188],
+                            [4.725982899263747, 6.224886466723293],
+                            [4.885892859125501, 6.751043075865945],
+                            [5.178988842096396, 6.9694480604117155],
+                        ],
+                    },
+                    "motion": {
+                        "trajectory": [
+                            [4.579747001172649, 6.95455733750739, 0.0],
+                            [5.983575507221026, 4.115877382109822, 2.7534334550333797],
+                        ]
+                    },
+                },
+                {
+                    "id": "stops-1",
+                    "shape": {
+                        "type": "polygon",
+                        "points": [
+                            [4.713900061381997, 7.604643379065161],
+                            [4.620761802498905, 7.1946478391544],
+                            [4.962623448575412, 6.96029953621072],
+                            [5.620432141387706, 7.256388537642635],
+                        ],
+                    },
+                    "motion": {
+                        "trajectory": [
+                            [5.017136270190592, 7.268722073356693, 0.0],
+                            [0.5545119172417134, 15.768569057518977, 10.118900458012861],
+                        ]
+                    },
+                },
+            ],
+            "workspace": WORKSPACE_DOC,
+        },
+    ),
 }
 
 
-OPEN_FINDINGS = {"later-than-the-reference-waiting-for-the-goal", "later-than-the-reference-behind-a-disc"}
+OPEN_FINDINGS = {
+    "later-than-the-reference-waiting-for-the-goal",
+    "later-than-the-reference-behind-a-disc",
+    "later-than-the-reference-round-a-parked-concave-mover",
+}
 """Findings that still break their property (strict xfail: once fixed they pass, and must leave)."""
 
 
