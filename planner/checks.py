@@ -117,12 +117,12 @@ def check_environment(env: Environment, *, static: StaticShapes | None = None) -
         # Only polygons within reach of the start or goal can block them: the moving ones, and
         # the static ones the tree finds within radius + clearance (touching or containing).
         near = ~still
+        ends = shapely.points([env.start, env.goal])
         if len(static.rings):
-            ends = shapely.points([env.start, env.goal])
             hits = static.index.query(ends, predicate="dwithin", distance=robot.safety)[1]
             near[np.flatnonzero(still)[hits]] = True
         if env.obstacles:
-            _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries, near))
+            _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries, near, ends))
         return static
     if env.obstacles:
         _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries))
@@ -202,18 +202,20 @@ def _signed_distances(
     rings: NDArray[np.object_],
     boundaries: NDArray[np.object_],
     near: NDArray[np.bool_] | None = None,
+    ends: NDArray[np.object_] | None = None,
 ) -> NDArray[np.float64]:
     """``(len(env.obstacles), 2)``: the signed distance of the start and the goal to each obstacle
     (outside, the distance; inside, minus the distance to the boundary); ``rings`` and
     ``boundaries`` are the ``polygons``' GEOS geometries. ``near``: measure only these polygons
-    (the others are known to be farther than radius + clearance: infinity)."""
+    (the others are known to be farther than radius + clearance: infinity); ``ends``: the start
+    and goal as GEOS points, when the caller has them."""
     distances = np.empty((len(env.obstacles), 2))
     rows = np.array([i for i, _ in polygons], dtype=np.intp)
     if near is not None:
         distances[rows[~near]] = np.inf
         rows, rings, boundaries = rows[near], rings[near], boundaries[near]
     if len(rows):
-        points = shapely.points([env.start, env.goal])
+        points = shapely.points([env.start, env.goal]) if ends is None else ends
         depth = shapely.distance(boundaries[:, None], points[None, :])
         inside = shapely.contains_xy(
             rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])

@@ -10,6 +10,7 @@ reports the sum over all of them through prometheus-client's multiprocess collec
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
 
 from prometheus_client import (
@@ -97,35 +98,38 @@ class Metrics:
         # label values are bounded sets (route templates, statuses, algorithms, error codes).
         self._children: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 
-    def planned(self, algorithm: str, seconds: float, code: str) -> None:
-        """Record one planner call."""
-        key = ("plan", algorithm, code)
+    def _kids(self, key: tuple[Any, ...], make: Callable[[], tuple[Any, ...]]) -> tuple[Any, ...]:
+        """The children kept for ``key``, made by ``make`` the first time."""
         children = self._children.get(key)
         if children is None:
-            children = (self.plan_seconds.labels(algorithm), self.plans.labels(algorithm, code))
-            self._children[key] = children
-        children[0].observe(seconds)
-        children[1].inc()
+            children = self._children[key] = make()
+        return children
+
+    def planned(self, algorithm: str, seconds: float, code: str) -> None:
+        """Record one planner call."""
+        timer, count = self._kids(
+            ("plan", algorithm, code),
+            lambda: (self.plan_seconds.labels(algorithm), self.plans.labels(algorithm, code)),
+        )
+        timer.observe(seconds)
+        count.inc()
 
     def http_request(self, endpoint: str, status: int, seconds: float) -> None:
         """Record one HTTP request: its count and duration by route template and status."""
-        key = ("http", endpoint, status)
-        children = self._children.get(key)
-        if children is None:
-            labels = (endpoint, str(status))
-            children = (self.requests.labels(*labels), self.request_seconds.labels(*labels))
-            self._children[key] = children
-        children[0].inc()
-        children[1].observe(seconds)
+        labels = (endpoint, str(status))
+        count, timer = self._kids(
+            ("http", endpoint, status),
+            lambda: (self.requests.labels(*labels), self.request_seconds.labels(*labels)),
+        )
+        count.inc()
+        timer.observe(seconds)
 
     def zenoh_request(self, path: str, status: int) -> None:
         """Record one Zenoh request by path (``query`` or ``pubsub``) and its answer's status."""
-        key = ("zenoh", path, status)
-        children = self._children.get(key)
-        if children is None:
-            children = (self.zenoh_requests.labels(path, str(status)),)
-            self._children[key] = children
-        children[0].inc()
+        (count,) = self._kids(
+            ("zenoh", path, status), lambda: (self.zenoh_requests.labels(path, str(status)),)
+        )
+        count.inc()
 
     def render(self) -> bytes:
         """The Prometheus text exposition of every worker's metrics."""

@@ -422,7 +422,7 @@ FINDINGS: dict[str, tuple[str, dict[str, Any]]] = {
     # so a mover with many groups (a concave one: a group per convex piece and per corner disc)
     # gives many copies of the near corners at nearby instants, and they crowd out the far corners —
     # the ones a plan round the mover needs. Fixed: near-coincident side-step points are merged
-    # and 32 side-step and 12 trail points are offered; they are regression tests now. 5 and 6
+    # and 32 side-step and 12 trail points are offered; they are regression tests now. 4, 5 and 6
     # remain: gaps of the graph's vertices, not false claims (the plan is the earliest over it).
     #
     # 1. A concave hexagon drives onto the straight line and parks there for good. A plan round it
