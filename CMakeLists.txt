@@ -21,7 +21,10 @@ nanobind_add_module(_kernel NB_STATIC NOMINSIZE
   kernel/moving.cpp
   kernel/timing.cpp
   kernel/safe_interval.cpp)
-target_compile_options(_kernel PRIVATE -O2 -Wall -Wextra)
+# -fno-math-errno: nothing reads errno, and without it every sqrt keeps a branch to the library
+# call, which stops loops from vectorising; -fvect-cost-model=cheap: -O2's default model
+# vectorises only loops of a known trip count. Neither changes a floating-point result.
+target_compile_options(_kernel PRIVATE -O2 -fno-math-errno -fvect-cost-model=cheap -Wall -Wextra)
 install(TARGETS _kernel LIBRARY DESTINATION planner)
 
 # The bundled scenario files, for /docs examples and the viewer's list in an installed wheel (and so

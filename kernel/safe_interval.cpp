@@ -6,7 +6,6 @@
 #include <queue>
 #include <tuple>
 #include <unordered_map>
-#include <unordered_set>
 
 namespace detour {
 
@@ -33,6 +32,12 @@ class Graph {
         pts_ = {in.start, in.goal};
         pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
         n_static_ = standing.p.size();
+        soa_.resize(6 * n_static_);
+        for (size_t j = 0; j < n_static_; ++j) {
+            soa_[j] = standing.p[j].x, soa_[n_static_ + j] = standing.p[j].y;
+            soa_[2 * n_static_ + j] = standing.ein[j].x, soa_[3 * n_static_ + j] = standing.ein[j].y;
+            soa_[4 * n_static_ + j] = standing.eout[j].x, soa_[5 * n_static_ + j] = standing.eout[j].y;
+        }
         // Side-step and trail points come from the corners of movers' bounds at many instants,
         // so many nearly coincide; a point closer than `merge` to one already kept would add a
         // vertex (and a chain per neighbour) for waiting at practically the same place.
@@ -106,14 +111,7 @@ class Graph {
         std::vector<int32_t>& out = found;
         out.clear();
         V2 p = pts_[i];
-        bool on_map = is_static(i);
-        for (size_t j = 0; j < n_static_; ++j) {
-            int32_t v = static_cast<int32_t>(j + 2);
-            if (v == i) continue;
-            if ((j & 1023) == 0 && deadline.expired()) throw Expired{};
-            V2 d = pts_[v] - p;
-            if (tangent(j, d) && (!on_map || tangent(i - 2, d))) out.push_back(v);
-        }
+        tangent_to(i, deadline, out);
         if (i != 1) out.push_back(1);
         nearest(i, extra_grid_, static_cast<int32_t>(2 + n_static_), kExtraNeighbours, out);
         nearest(i, trail_grid_, static_cast<int32_t>(2 + n_static_ + n_extra_), kTrailNeighbours, out);
@@ -194,13 +192,38 @@ class Graph {
         return thr_[i];
     }
 
-    // Is the line along d through standing point j tangent to its polygon there (both of the
-    // polygon's sides at j on one side of the line, within the tolerance)?
-    bool tangent(size_t j, V2 d) const {
-        double tl = tol_ * norm(d);
-        if (!(tl > 0)) return false;
-        double c1 = cross(standing_.ein[j], d), c2 = cross(d, standing_.eout[j]);
-        return (c1 >= -tl && c2 >= -tl) || (c1 <= tl && c2 <= tl);
+    // Appends to `out` the standing points v (other than i) such that the line from vertex i to v
+    // is tangent to v's polygon at v, and to i's at i when i is a standing point itself: both of
+    // the polygon's sides there on one side of the line, within the tolerance. Every standing
+    // point is tested, so the test runs over the points' coordinates laid out by component, in
+    // blocks the compiler vectorises (a mask first, then the few kept); a vertex whose sides are
+    // (0, 0) passes its own half of the test, as every vertex that is not a standing point must.
+    void tangent_to(int32_t i, Deadline& deadline, std::vector<int32_t>& out) const {
+        const double px = pts_[i].x, py = pts_[i].y, tol = tol_;
+        V2 ai{0, 0}, bi{0, 0};
+        if (is_static(i)) ai = standing_.ein[i - 2], bi = standing_.eout[i - 2];
+        const double *sx = soa_.data(), *sy = sx + n_static_, *ax = sy + n_static_, *ay = ax + n_static_,
+                     *bx = ay + n_static_, *by = bx + n_static_;
+        // The mask is doubles (1 or 0) and the tests non-short-circuit: what SSE2 vectorises.
+        constexpr size_t kBlock = 1024;
+        double mask[kBlock];
+        for (size_t from = 0; from < n_static_; from += kBlock) {
+            if (deadline.expired()) throw Expired{};
+            size_t len = std::min(n_static_ - from, kBlock);
+            const double *x = sx + from, *y = sy + from, *eix = ax + from, *eiy = ay + from, *eox = bx + from,
+                         *eoy = by + from;
+            for (size_t j = 0; j < len; ++j) {
+                double dx = x[j] - px, dy = y[j] - py;
+                double tl = tol * std::sqrt(dx * dx + dy * dy);
+                double c1 = eix[j] * dy - eiy[j] * dx, c2 = dx * eoy[j] - dy * eox[j];  // cross(ein, d), cross(d, eout)
+                double c3 = ai.x * dy - ai.y * dx, c4 = dx * bi.y - dy * bi.x;
+                bool there = ((c1 >= -tl) & (c2 >= -tl)) | ((c1 <= tl) & (c2 <= tl));
+                bool here = ((c3 >= -tl) & (c4 >= -tl)) | ((c3 <= tl) & (c4 <= tl));
+                mask[j] = (there & here & (tl > 0)) ? 1.0 : 0.0;
+            }
+            for (size_t j = 0; j < len; ++j)
+                if (mask[j] != 0 && static_cast<int32_t>(from + j + 2) != i) out.push_back(static_cast<int32_t>(from + j + 2));
+        }
     }
 
     const StaticMap& map_;
@@ -209,6 +232,7 @@ class Graph {
     double tol_;
     std::vector<V2> pts_;
     size_t n_static_, n_extra_ = 0;
+    std::vector<double> soa_;  // the standing points' x, y, ein x, ein y, eout x, eout y, each n_static_ long
     Grid extra_grid_, trail_grid_;  // side-step and trail points, for nearest()
     std::vector<Neighbours> nbrs_;
     std::vector<uint8_t> done_;
@@ -219,8 +243,14 @@ class Graph {
 };
 
 struct Parent {
-    uint64_t prev;
+    uint64_t prev;  // key(vertex, interval) of the state before
     int32_t chain, search, label;
+};
+
+struct State {
+    double best = kInf;
+    Parent parent{};
+    bool closed = false;
 };
 
 }  // namespace
@@ -244,12 +274,17 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             return res;
         }
         std::vector<Chain> chains;
-        std::unordered_map<uint64_t, int32_t> chain_of;
+        std::unordered_map<uint64_t, int32_t> chain_of;  // edge (i, j): its chain, or -1 if a static obstacle cuts it
+        chain_of.reserve(1024);
         std::vector<ChainSearch> searches;
-        std::unordered_map<uint64_t, double> best;
-        std::unordered_map<uint64_t, Parent> parent;
-        std::unordered_set<uint64_t> closed;
-        std::unordered_set<uint64_t> blocked;  // edges a static obstacle cuts
+        // Per state (vertex i, safe interval k): its earliest arrival found, how, and whether it
+        // was expanded; a vertex's row is made when the search first reaches it.
+        std::vector<std::vector<State>> states(g.size());
+        auto state_of = [&](int32_t i, int32_t k) -> State& {
+            std::vector<State>& row = states[i];
+            if (row.empty()) row.resize(g.safe(i).size());
+            return row[k];
+        };
         // The earliest arrival at vertex j, reached no earlier than lb, that can still gain
         // something: in a safe interval of j not expanded yet, not reached by then already, and
         // able to beat the plan in hand; infinity when there is none.
@@ -259,10 +294,8 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 if (sj[kk].hi < lb) continue;
                 double t = std::max(lb, sj[kk].lo);
                 if (t + h(j) >= in.upper || t >= soonest) continue;
-                uint64_t state = key(j, static_cast<int32_t>(kk));
-                if (closed.count(state)) continue;
-                auto b = best.find(state);
-                if (b != best.end() && b->second <= t) continue;
+                const State& st = state_of(j, static_cast<int32_t>(kk));
+                if (st.closed || st.best <= t) continue;
                 soonest = t;
             }
             return soonest;
@@ -283,7 +316,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             if (f < in.upper) heap.push({f, t, i, k, -1, pos});  // the rest come later still
         };
         uint64_t root = key(0, k0);
-        best[root] = 0.0;
+        state_of(0, k0).best = 0.0;
         heap.push({h(0), 0.0, 0, k0, -1, -1});
         while (!heap.empty()) {
             if (deadline.expired()) throw Expired{};
@@ -307,49 +340,43 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                     heap.push({later, arrival, i, k, j, -1});
                     continue;
                 }
-                auto found = chain_of.find(key(i, j));
-                int32_t c;
-                if (found == chain_of.end()) {
-                    if (blocked.count(key(i, j))) continue;
-                    if (!g.free(i, j)) {
-                        blocked.insert(key(i, j));
-                        continue;
-                    }
-                    c = static_cast<int32_t>(chains.size());
+                auto [found, fresh] = chain_of.try_emplace(key(i, j), -1);
+                if (fresh && g.free(i, j)) {
+                    found->second = static_cast<int32_t>(chains.size());
                     chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
                                                  &g.safe(i), &g.safe(j)));
-                    chain_of[key(i, j)] = c;
-                } else {
-                    c = found->second;
                 }
+                int32_t c = found->second;
+                if (c < 0) continue;  // a static obstacle cuts the edge
                 const Chain& chain = chains[c];
                 ++res.edges;
                 ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline);
                 int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
                 bool used = false;
                 int32_t sid = static_cast<int32_t>(searches.size());
-                for (size_t kk = 0; kk < chain.safe[last].size(); ++kk) {
+                for (size_t kk = 0; kk < chain.safe(last).size(); ++kk) {
                     int32_t lab = search.at(last, static_cast<int32_t>(kk));
                     if (lab < 0) continue;
                     double t = search.labels[lab].arrival;
-                    uint64_t state = key(j, static_cast<int32_t>(kk));
-                    if (closed.count(state)) continue;
-                    auto b = best.find(state);
-                    if (b != best.end() && t >= b->second) continue;
+                    State& st = state_of(j, static_cast<int32_t>(kk));
+                    if (st.closed || t >= st.best) continue;
                     if (t + h(j) >= in.upper) continue;
-                    best[state] = t;
-                    parent[state] = {here, c, sid, lab};
+                    st.best = t;
+                    st.parent = {here, c, sid, lab};
                     heap.push({t + h(j), t, j, static_cast<int32_t>(kk), -1, -1});
                     used = true;
                 }
                 if (used) searches.push_back(std::move(search));
                 continue;
             }
-            if (!closed.insert(here).second) continue;
+            State& expanded = state_of(i, k);
+            if (expanded.closed) continue;
+            expanded.closed = true;
             if (i == 1) {
                 // Walk back: each step is one edge's chain timing.
                 std::vector<const Parent*> steps;
-                for (uint64_t s = here; s != root; s = parent.at(s).prev) steps.push_back(&parent.at(s));
+                for (uint64_t s = here; s != root; s = steps.back()->prev)
+                    steps.push_back(&state_of(static_cast<int32_t>(s >> 32), static_cast<int32_t>(s & 0xffffffffu)).parent);
                 std::vector<Row> rows;
                 for (auto it = steps.rbegin(); it != steps.rend(); ++it) {
                     std::vector<Row> piece;

@@ -119,11 +119,12 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     ch.s.push_back(s_base);
     ch.vertex.push_back(1);
     size_t m = ch.pts.size();
-    ch.safe.resize(m);
+    ch.safe_at.resize(m);
+    ch.own.reserve(m);
     for (size_t j = 0; j < m; ++j) {
-        if (j == 0 && first_safe) ch.safe[j] = *first_safe;
-        else if (j == m - 1 && last_safe) ch.safe[j] = *last_safe;
-        else ch.safe[j] = standing_safe(movers, ch.pts[j], t_from);
+        if (j == 0 && first_safe) ch.safe_at[j] = first_safe;
+        else if (j == m - 1 && last_safe) ch.safe_at[j] = last_safe;
+        else ch.safe_at[j] = &ch.own.emplace_back(standing_safe(movers, ch.pts[j], t_from));
     }
     return ch;
 }
@@ -149,11 +150,11 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
     ChainSearch out;
     int32_t m = static_cast<int32_t>(chain.pts.size());
     out.base.resize(m + 1);
-    for (int32_t j = 0; j < m; ++j) out.base[j + 1] = out.base[j] + static_cast<int32_t>(chain.safe[j].size());
+    for (int32_t j = 0; j < m; ++j) out.base[j + 1] = out.base[j] + static_cast<int32_t>(chain.safe(j).size());
     out.index.assign(out.base[m], -1);
     int32_t k0 = -1;
-    for (size_t k = 0; k < chain.safe[0].size(); ++k)
-        if (chain.safe[0][k].lo <= t_start && t_start <= chain.safe[0][k].hi) {
+    for (size_t k = 0; k < chain.safe(0).size(); ++k)
+        if (chain.safe(0)[k].lo <= t_start && t_start <= chain.safe(0)[k].hi) {
             k0 = static_cast<int32_t>(k);
             break;
         }
@@ -171,10 +172,10 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
         out.labels.push_back({arrival, j, k, parent, dep, blame});
         int32_t me = out.index[out.base[j] + k];
         if (j == last) continue;
-        double hi = chain.safe[j][k].hi;
+        double hi = chain.safe(j)[k].hi;
         if (j == 0) hi = std::min(hi, start_latest);
         double dt = (chain.s[j + 1] - chain.s[j]) / speed;
-        const auto& next = chain.safe[j + 1];
+        const auto& next = chain.safe(j + 1);
         for (size_t k2 = 0; k2 < next.size(); ++k2) {
             if (out.index[out.base[j + 1] + k2] >= 0 || next[k2].hi < arrival + dt) continue;
             if (next[k2].lo > hi + dt) break;
@@ -234,7 +235,7 @@ TuneResult tune_velocity(const std::vector<V2>& polyline, const Movers& movers, 
         ChainSearch search = search_chain(chain, speed, 0.0, kInf, deadline);
         int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
         int32_t best = -1;
-        for (size_t k = 0; k < chain.safe[last].size(); ++k) {
+        for (size_t k = 0; k < chain.safe(last).size(); ++k) {
             int32_t id = search.at(last, static_cast<int32_t>(k));
             if (id >= 0 && (best < 0 || search.labels[id].arrival < search.labels[best].arrival)) best = id;
         }
@@ -260,7 +261,7 @@ TuneResult tune_velocity(const std::vector<V2>& polyline, const Movers& movers, 
                                  return a.hi < b.hi;
                              })->mover;
         } else {
-            for (const SafeInterval& s : chain.safe[far->j + 1])
+            for (const SafeInterval& s : chain.safe(far->j + 1))
                 if (s.blame >= 0) {
                     res.blocked_by = s.blame;
                     break;

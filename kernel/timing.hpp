@@ -46,13 +46,25 @@ std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_fro
 struct Chain {
     std::vector<V2> pts;
     std::vector<double> s;
-    std::vector<std::vector<SafeInterval>> safe;
     std::vector<std::vector<Window>> windows;  // of the hop j -> j + 1
     std::vector<uint8_t> vertex;               // is point j a vertex of the polyline?
+
+    // The safe intervals of standing at point j: the caller's own for the end points it gave
+    // (a search's vertices have theirs already: no copy per edge), else the chain's.
+    const std::vector<SafeInterval>& safe(size_t j) const { return *safe_at[j]; }
+    std::vector<const std::vector<SafeInterval>*> safe_at;
+    std::vector<std::vector<SafeInterval>> own;  // sized once: safe_at points into it (a move keeps that)
+
+    Chain() = default;
+    Chain(Chain&&) = default;
+    Chain& operator=(Chain&&) = default;
+    Chain(const Chain&) = delete;  // a copy's safe_at would point into the original
+    Chain& operator=(const Chain&) = delete;
 };
 
 // `first_safe` / `last_safe`: the safe intervals of the polyline's end points when the caller
-// has them (a search whose edges share vertices), else null.
+// has them (a search whose edges share vertices), else null; the chain refers to them, so they
+// must outlive it.
 Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double speed, double tol, double t_from,
                   Deadline& deadline, const std::vector<SafeInterval>* first_safe = nullptr,
                   const std::vector<SafeInterval>* last_safe = nullptr);
