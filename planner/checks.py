@@ -111,8 +111,7 @@ def check_environment(env: Environment, *, static: StaticShapes | None = None) -
         still[moving] = False
         rings[still], boundaries[still] = static.rings, static.boundaries
         if moving:
-            rings[moving] = _check_polygons([polygons[k] for k in moving])
-            boundaries[moving] = shapely.boundary(rings[moving])
+            rings[moving], boundaries[moving] = _moving_rings([polygons[k] for k in moving])
         _check_circles([(i, o) for i, o in circles if o.trajectory is not None])
         # Only polygons within reach of the start or goal can block them: the moving ones, and
         # the static ones the tree finds within radius + clearance (touching or containing).
@@ -169,6 +168,50 @@ def _check_ends(env: Environment, distances: NDArray[np.float64]) -> None:
                 point=env.goal,
                 field="goal",
             )
+
+
+_RINGS: dict[bytes, tuple[shapely.Polygon, shapely.Geometry]] = {}
+"""Small moving polygons found valid, by their vertices' bytes: their GEOS ring and boundary."""
+
+_RINGS_MAX = 1024
+"""Entries :data:`_RINGS` holds at most (then it starts again): a few MB."""
+
+_RING_MAX_VERTICES = 64
+"""Polygons larger than this are checked every time (a big one costs more to keep than to check)."""
+
+
+def _moving_rings(polygons: list[tuple[int, Obstacle]]) -> tuple[NDArray[np.object_], NDArray[np.object_]]:
+    """The moving polygons' GEOS rings and boundaries, as :func:`_check_polygons` checks them, each
+    small one checked once per process: a robot's loop sends the same moving shapes with every
+    request (only their motions change), and GEOS costs ~0.1 ms per query for four quadrilaterals.
+
+    Only valid polygons are kept, so the first problem raised is the same as without the memo.
+    Dictionary reads and writes are atomic under the GIL; two threads at worst check a polygon twice.
+    """
+    rings = np.empty(len(polygons), dtype=object)
+    boundaries = np.empty(len(polygons), dtype=object)
+    keys: list[bytes | None] = []
+    todo: list[int] = []
+    for k, (_, o) in enumerate(polygons):
+        v = o.shape.vertices if isinstance(o.shape, Polygon) else None
+        key = v.tobytes() if v is not None and len(v) <= _RING_MAX_VERTICES else None
+        hit = _RINGS.get(key) if key is not None else None
+        keys.append(key)
+        if hit is None:
+            todo.append(k)
+        else:
+            rings[k], boundaries[k] = hit
+    if todo:
+        checked = _check_polygons([polygons[k] for k in todo])
+        edges = shapely.boundary(checked)
+        rings[todo], boundaries[todo] = checked, edges
+        if len(_RINGS) + len(todo) > _RINGS_MAX:
+            _RINGS.clear()
+        for k, ring, edge in zip(todo, checked, edges, strict=True):
+            key = keys[k]
+            if key is not None:
+                _RINGS[key] = (ring, edge)
+    return rings, boundaries
 
 
 def _check_polygons(polygons: list[tuple[int, Obstacle]]) -> NDArray[np.object_]:

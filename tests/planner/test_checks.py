@@ -111,6 +111,22 @@ def test_a_bad_moving_polygon_is_still_refused_with_the_static_shapes(env: Envir
     assert outcome is not None and outcome[0] == "InvalidEnvironment" and outcome[3].endswith(".shape.points")
 
 
+def test_a_moving_polygon_seen_before_is_judged_as_the_first_time() -> None:
+    """Small moving polygons found valid are remembered (a robot's loop sends the same shapes with
+    each request): a second query with them, blocked or not, comes out as the first and as a check
+    without static shapes (which never uses the memory)."""
+    pillar = Obstacle("pillar", Circle(np.array([8.0, 8.0]), 0.5))
+    env = Environment(planner.Robot(0.2, 0.1, 1.0), (1.0, 1.0), (9.0, 1.0), (pillar,))
+    shapes_ = check_environment(env)
+    square = polygon([[2.0, 2.0], [3.0, 2.0], [3.0, 3.0], [2.0, 3.0]])
+    drift = Trajectory.from_velocity((0.1, 0.0), None)
+    for start in [(1.0, 1.0), (2.5, 2.5)]:  # clear of the square, then inside it
+        query = dataclasses.replace(env, start=start, obstacles=(pillar, Obstacle("m", square, drift)))
+        first, again = _outcome(query, shapes_), _outcome(query, shapes_)
+        assert first == again == _outcome(query)
+    assert first is not None and first[0] == "StartBlocked" and first[2] == "m"
+
+
 def test_static_shapes_of_another_static_part_are_refused() -> None:
     env = load_environment("paper-static")
     shapes_ = check_environment(env)
