@@ -60,7 +60,8 @@ def movers_of(
     """:func:`moving_envelopes` of ``obstacles`` (each with a trajectory) for a robot of ``safety``,
     in a frame whose origin is at ``origin`` of the obstacles' (a static map's frame)."""
     o0 = np.zeros(2) if origin is None else np.asarray(origin, dtype=np.float64).reshape(2)
-    knots: list[list[float]] = []
+    knot_times: list[Array] = []
+    knot_offsets: list[Array] = []
     tails: list[list[float]] = []
     polys: list[Array] = []
     owners: list[int] = []
@@ -68,8 +69,8 @@ def movers_of(
     for i, o in enumerate(obstacles):
         traj = o.trajectory
         assert traj is not None
-        for t, (ox, oy) in zip(traj.times.tolist(), traj.offsets.tolist(), strict=True):
-            knots.append([i, t, ox, oy])
+        knot_times.append(traj.times)
+        knot_offsets.append(traj.offsets)
         tails.append(traj.tail_velocity.tolist())
         shape = o.shape
         if kind == "box":
@@ -82,11 +83,23 @@ def movers_of(
             assert isinstance(shape, Polygon)
             polys.append(shape.vertices - o0)
             owners.append(i)
+    # knots: rows (mover, t, ox, oy), grouped by mover: one array per obstacle, not one row each
+    # (a fleet's robot discs have a knot per turn of their plans)
+    knots = np.zeros((0, 4))
+    if knot_times:
+        counts = [len(t) for t in knot_times]
+        knots = np.column_stack(
+            (
+                np.repeat(np.arange(len(knot_times), dtype=np.float64), counts),
+                np.concatenate(knot_times),
+                np.concatenate(knot_offsets),
+            )
+        )
     offsets = np.zeros(len(polys) + 1, dtype=np.int32)
     offsets[1:] = np.cumsum([len(p) for p in polys]) if polys else []
     kernel = _kernel.Movers.build(
         len(obstacles),
-        np.asarray(knots, dtype=np.float64).reshape(-1, 4),
+        np.ascontiguousarray(knots, dtype=np.float64),
         np.asarray(tails, dtype=np.float64).reshape(-1, 2),
         np.ascontiguousarray(np.vstack(polys) if polys else np.zeros((0, 2)), dtype=np.float64),
         offsets,
