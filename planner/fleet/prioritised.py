@@ -79,6 +79,7 @@ __all__ = [
     "separation",
     "simplify_rows",
     "last_visit",
+    "latest_visit",
     "DEFAULT_TIME_BUDGET",
     "MAX_ORDERS",
     "REFUGES",
@@ -410,7 +411,13 @@ def last_visit(rows: Array, point: Array, distance: float) -> tuple[float, bool]
     lo, hi = rows[:, :2].min(axis=0) - distance, rows[:, :2].max(axis=0) + distance
     if len(rows) < 2 or bool((p < lo).any() or (p > hi).any()):
         return -math.inf, False
-    a, b = rows[:-1], rows[1:]
+    return _last_on_legs(rows[:-1], rows[1:], p, distance), False
+
+
+def _last_on_legs(a: Array, b: Array, p: Array, distance: float | Array) -> float:
+    """The last instant a motion along legs ``a[k] -> b[k]`` (rows ``x, y, t``) is closer than
+    ``distance`` (one, or one per leg) to ``p``: on each leg the squared distance is a quadratic
+    in time; ``-inf`` if never."""
     d, u = a[:, :2] - p, b[:, :2] - a[:, :2]
     qa = np.einsum("ij,ij->i", u, u)
     qb = 2.0 * np.einsum("ij,ij->i", d, u)
@@ -430,7 +437,35 @@ def last_visit(rows: Array, point: Array, distance: float) -> tuple[float, bool]
         if hit.any():
             t = a[cut, 2] + np.minimum(s_hi, 1.0) * (b[cut, 2] - a[cut, 2])
             last = max(last, float(t[hit].max()))
-    return last, False
+    return last
+
+
+def latest_visit(motions: Sequence[Array], point: Array, distances: Sequence[float]) -> float:
+    """The last instant any of ``motions`` (rows as :func:`last_visit`'s) is closer than its
+    ``distances`` entry to ``point``: the largest of their :func:`last_visit` instants, in one
+    vectorised pass over all their legs (a fleet's robot asks it of every earlier robot's plan).
+
+    >>> a = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 10.0]])
+    >>> b = np.array([[0.0, 1.0, 0.0], [10.0, 1.0, 20.0]])
+    >>> latest_visit([a, b], np.array([5.0, 0.0]), [1.0, 1.5])
+    12.23606797749979
+    >>> max(last_visit(a, np.array([5.0, 0.0]), 1.0)[0], last_visit(b, np.array([5.0, 0.0]), 1.5)[0])
+    12.23606797749979
+    """
+    if not motions:
+        return -math.inf
+    p = np.asarray(point, dtype=np.float64)
+    need = np.asarray(distances, dtype=np.float64)
+    ends = np.array([m[-1, :2] for m in motions])
+    if bool((np.hypot(ends[:, 0] - p[0], ends[:, 1] - p[1]) < need).any()):
+        return math.inf
+    moving = [k for k, m in enumerate(motions) if len(m) >= 2]
+    if not moving:
+        return -math.inf
+    a = np.concatenate([motions[k][:-1] for k in moving])
+    b = np.concatenate([motions[k][1:] for k in moving])
+    dist = np.repeat(need[moving], [len(motions[k]) - 1 for k in moving])
+    return _last_on_legs(a, b, p, dist)
 
 
 def _merge_waits(waits: Sequence[Wait]) -> tuple[Wait, ...]:
@@ -560,9 +595,10 @@ class _Planner:
         # The single-robot planner does not judge what happens after arrival; a fleet does: a
         # robot parked at its goal must not be in the way of an earlier robot passing it later.
         goal = np.asarray(r.goal, dtype=np.float64)
-        park = max(
-            (last_visit(self.rows(p), goal, separation(h.robot, r.robot) - TOUCH_TOL)[0] for h, p in before),
-            default=-math.inf,
+        park = latest_visit(
+            [self.rows(p) for _, p in before],
+            goal,
+            [separation(h.robot, r.robot) - TOUCH_TOL for h, _ in before],
         )
         if got.duration >= park:
             return got
@@ -620,6 +656,7 @@ class _Planner:
         )
         env = dataclasses.replace(self.fleet.environment(r), obstacles=base)
         goal = np.asarray(r.goal, dtype=np.float64)
+
         def passes_last(hp: tuple[FleetRobot, Plan]) -> float:
             return last_visit(self.rows(hp[1]), goal, separation(hp[0].robot, r.robot) - TOUCH_TOL)[0]
 
