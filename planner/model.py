@@ -115,12 +115,19 @@ class Polygon:
 
     vertices: Array
     kind: str = "polygon"
+    _bounds: tuple[float, float, float, float] = field(
+        default=(0.0, 0.0, 0.0, 0.0), init=False, repr=False, compare=False
+    )
     _extent: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # Copy, freeze and orient counter-clockwise: envelopes' outward normals rely on it.
-        object.__setattr__(self, "vertices", ensure_ccw(self.vertices))
-        object.__setattr__(self, "_extent", float(np.abs(self.vertices).max()) if len(self.vertices) else 0.0)
+        v = ensure_ccw(self.vertices)
+        object.__setattr__(self, "vertices", v)
+        if len(v):
+            (x0, y0), (x1, y1) = v.min(axis=0).tolist(), v.max(axis=0).tolist()
+            object.__setattr__(self, "_bounds", (x0, y0, x1, y1))
+            object.__setattr__(self, "_extent", max(abs(x0), abs(y0), abs(x1), abs(y1)))
 
     @property
     def extent(self) -> float:
@@ -133,9 +140,8 @@ class Polygon:
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
-        lo = self.vertices.min(axis=0)
-        hi = self.vertices.max(axis=0)
-        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+        """``(min_x, min_y, max_x, max_y)`` (kept, as the extent: fleets and refuges ask often)."""
+        return self._bounds
 
     @property
     def area(self) -> float:
@@ -185,14 +191,18 @@ def polygons(rings: Sequence[Sequence[Sequence[float]]], kinds: Sequence[str]) -
         coords[starts[k] : ends[k]] = coords[starts[k] : ends[k]][::-1].copy()
     coords.setflags(write=False)
     nonempty = counts > 0
-    reach = np.zeros(len(rings))
+    box = np.zeros((len(rings), 4))  # min_x, min_y, max_x, max_y of each ring
     if len(coords):
-        reach[nonempty] = np.maximum.reduceat(np.abs(coords).max(axis=1), np.asarray(starts)[nonempty])
+        at = np.asarray(starts)[nonempty]
+        box[nonempty, :2] = np.minimum.reduceat(coords, at, axis=0)
+        box[nonempty, 2:] = np.maximum.reduceat(coords, at, axis=0)
+    reach = np.abs(box).max(axis=1)
     out = []
-    for s, e, kind, far in zip(starts, ends, kinds, reach.tolist(), strict=True):
+    for s, e, kind, far, bounds in zip(starts, ends, kinds, reach.tolist(), box.tolist(), strict=True):
         shape = object.__new__(Polygon)  # already copied, oriented and frozen: skip __post_init__
         object.__setattr__(shape, "vertices", coords[s:e])
         object.__setattr__(shape, "kind", kind)
+        object.__setattr__(shape, "_bounds", tuple(bounds))
         object.__setattr__(shape, "_extent", far)
         out.append(shape)
     return out

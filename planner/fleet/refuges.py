@@ -62,20 +62,17 @@ def _samples(path: Array, step: float) -> tuple[Array, Array]:
 def _clear_of_static(points: Array, obstacles: Sequence[Obstacle], keep: float) -> Array:
     """Mask of ``points`` at least ``keep`` from every static obstacle (bounding boxes first)."""
     ok = np.ones(len(points), dtype=bool)
-    for o in obstacles:
-        if o.is_moving:
-            continue
-        x0, y0, x1, y1 = o.shape.bounds
-        near = (
-            ok
-            & (points[:, 0] > x0 - keep)
-            & (points[:, 0] < x1 + keep)
-            & (points[:, 1] > y0 - keep)
-            & (points[:, 1] < y1 + keep)
-        )
-        if near.any():
-            idx = np.flatnonzero(near)
-            ok[idx[o.shape.distance(points[idx]) < keep]] = False
+    still = [o for o in obstacles if not o.is_moving]
+    if not still or not len(points):
+        return ok
+    # every point against every box at once, then the exact distance for the pairs that meet
+    b = np.array([o.shape.bounds for o in still], dtype=np.float64)
+    x, y = points[:, 0, None], points[:, 1, None]
+    near = (x > b[:, 0] - keep) & (x < b[:, 2] + keep) & (y > b[:, 1] - keep) & (y < b[:, 3] + keep)
+    for j in np.flatnonzero(near.any(axis=0)).tolist():
+        idx = np.flatnonzero(near[:, j] & ok)
+        if len(idx):
+            ok[idx[still[j].shape.distance(points[idx]) < keep]] = False
     return ok
 
 

@@ -102,6 +102,10 @@ class StaticMap:
         ``radius + clearance``, metres.
     tol:
         The geometric tolerance of the scene (``planner.geometry.tolerance`` of its size).
+    extent:
+        The largest absolute coordinate of the static shapes and the workspace, in the caller's
+        frame: their part of :attr:`planner.model.Environment.extent`, which a query then takes
+        from here instead of from each of them again (a fleet asks it per robot and per plan).
     workspace:
         The box the robot's centre must stay in, or ``None``.
     vertices:
@@ -117,6 +121,7 @@ class StaticMap:
         "envelope",
         "safety",
         "tol",
+        "extent",
         "workspace",
         "_kernel",
         "_origin",
@@ -134,6 +139,7 @@ class StaticMap:
         tol: float,
         origin: Array,
         workspace: Workspace | None,
+        extent: float = 0.0,
     ) -> None:
         self._kernel = kernel
         self._origin = _frozen(origin)
@@ -141,6 +147,7 @@ class StaticMap:
         self.envelope = envelope
         self.safety = safety
         self.tol = tol
+        self.extent = extent
         self.workspace = workspace
         self._standing: tuple[Array, Array, Array] | None = None
         self._lock = threading.Lock()
@@ -444,7 +451,20 @@ def prepare(
         )
     except _kernel.KernelTimeout:
         raise timed_out(budget) from None
-    return StaticMap(kernel, envelope=envelope, safety=safety, tol=tol, origin=origin, workspace=workspace)
+    extent = max((sh.extent for sh in shapes), default=0.0)
+    if workspace is not None:
+        extent = max(
+            extent, abs(workspace.min_x), abs(workspace.min_y), abs(workspace.max_x), abs(workspace.max_y)
+        )
+    return StaticMap(
+        kernel,
+        envelope=envelope,
+        safety=safety,
+        tol=tol,
+        origin=origin,
+        workspace=workspace,
+        extent=float(extent),
+    )
 
 
 def shortest_path(

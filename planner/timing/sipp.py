@@ -156,9 +156,12 @@ def plan_timed(
 
     ``path`` is the static shortest path from start to goal on ``static_map``.
     """
-    tol = tolerance(env.extent)
+    moving = env.moving_obstacles
+    # env.extent, with the static part's from the map (the same shapes and workspace)
+    ends = (abs(env.start[0]), abs(env.start[1]), abs(env.goal[0]), abs(env.goal[1]))
+    tol = tolerance(max(static_map.extent, *ends, *(o.shape.extent for o in moving)))
     speed = env.robot.speed
-    movers = map_movers(static_map, env.moving_obstacles, envelope)
+    movers = map_movers(static_map, moving, envelope)
     local = static_map.to_map(path)
     out_stats = dict(stats or {})
     lower = polyline_length(path) / speed

@@ -380,3 +380,13 @@ def test_a_goal_within_the_tolerance_of_the_start_is_one_tiny_step() -> None:
         result = planner.plan(env, time_budget=None)
         assert_valid(env, result)
         assert result.length < 1e-11
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_a_map_holds_its_static_part_of_the_scene_extent(name: str) -> None:
+    """The timing layer takes the static shapes' and workspace's part of ``env.extent`` (its
+    tolerance's scale) from the map: with the ends and the moving shapes it is the extent itself."""
+    env = load_environment(name)
+    m = prepare(env.obstacles, env.robot, workspace=env.workspace)
+    ends = (abs(env.start[0]), abs(env.start[1]), abs(env.goal[0]), abs(env.goal[1]))
+    assert max(m.extent, *ends, *(o.shape.extent for o in env.moving_obstacles)) == env.extent
