@@ -143,6 +143,20 @@ def _as_planned(env: Environment, algorithm: str) -> Environment:
     return dataclasses.replace(env, robot=Robot(0.0, 0.0, robot.speed))
 
 
+def _ends_clear(env: Environment, prepared: Prepared | None) -> bool:
+    """Does ``prepared``'s visibility map (of this robot's size) say that no static obstacle comes
+    within ``radius + clearance`` of ``env``'s start and goal? Then the checks need not measure
+    them against the static shapes (:func:`planner.checks.check_environment`, ``ends_clear``)."""
+    from .shortest.visibility import StaticMap
+
+    m = prepared.static_map if prepared is not None else None
+    if not isinstance(m, StaticMap) or m.safety != env.robot.safety:
+        return False
+    o = prepared.origin if prepared is not None else (0.0, 0.0)
+    local = [(p[0] - o[0], p[1] - o[1]) for p in (env.start, env.goal)]
+    return all(m.clear_of_obstacles(p) for p in local)
+
+
 def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
     if algorithm not in ALGORITHMS:
         raise InvalidEnvironment(
@@ -253,7 +267,8 @@ def plan(
     if check:
         # A prepared map's static shapes were checked when it was prepared (the caller vouches that
         # the static part is the same), so only what this query adds is checked again.
-        check_environment(env, static=prepared.static_shapes if prepared is not None else None)
+        static = prepared.static_shapes if prepared is not None else None
+        check_environment(env, static=static, ends_clear=static is not None and _ends_clear(env, prepared))
     budget = Budget(time_budget)
     static_map = prepared.static_map if prepared is not None else None
     # Far from the origin, plan in a local frame (planner.frame): float64 resolves too little there.

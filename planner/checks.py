@@ -66,7 +66,9 @@ class StaticShapes:
         return 2 * 16 * vertices + 500 * len(self.rings) + 8 * len(self.kinds)
 
 
-def check_environment(env: Environment, *, static: StaticShapes | None = None) -> StaticShapes:
+def check_environment(
+    env: Environment, *, static: StaticShapes | None = None, ends_clear: bool = False
+) -> StaticShapes:
     """Raise the first problem found in ``env``; when it can be planned in, return its static shapes.
 
     ``static`` is what this function returned for an environment with the same static part (kept
@@ -74,6 +76,11 @@ def check_environment(env: Environment, *, static: StaticShapes | None = None) -
     same): those shapes are then not checked or built again. The workspace, the moving obstacles
     and the start and goal are checked always. The first problem is the same either way, since an
     environment whose static shapes have one never returns them.
+
+    ``ends_clear`` (with ``static`` only): the caller has measured that nothing of the static part
+    comes within ``radius + clearance`` of the start or the goal (:func:`planner.plan` asks its
+    prepared map's kernel, in microseconds), so they are measured against the moving obstacles
+    alone. Neither end can then be blocked by a static obstacle, so the outcome is the same.
 
     Raises
     ------
@@ -116,11 +123,14 @@ def check_environment(env: Environment, *, static: StaticShapes | None = None) -
         # Only polygons within reach of the start or goal can block them: the moving ones, and
         # the static ones the tree finds within radius + clearance (touching or containing).
         near = ~still
-        ends = shapely.points([env.start, env.goal])
-        if len(static.rings):
+        ends = None
+        if len(static.rings) and not ends_clear:
+            ends = shapely.points([env.start, env.goal])
             hits = static.index.query(ends, predicate="dwithin", distance=robot.safety)[1]
             near[np.flatnonzero(still)[hits]] = True
-        if env.obstacles:
+        if ends_clear:
+            circles = [(i, o) for i, o in circles if o.trajectory is not None]
+        if near.any() or circles:
             _check_ends(env, _signed_distances(env, polygons, circles, rings, boundaries, near, ends))
         return static
     if env.obstacles:
@@ -251,11 +261,11 @@ def _signed_distances(
     (outside, the distance; inside, minus the distance to the boundary); ``rings`` and
     ``boundaries`` are the ``polygons``' GEOS geometries. ``near``: measure only these polygons
     (the others are known to be farther than radius + clearance: infinity); ``ends``: the start
-    and goal as GEOS points, when the caller has them."""
-    distances = np.empty((len(env.obstacles), 2))
+    and goal as GEOS points, when the caller has them. An obstacle in neither list, or not
+    ``near``, is infinitely far."""
+    distances = np.full((len(env.obstacles), 2), np.inf)
     rows = np.array([i for i, _ in polygons], dtype=np.intp)
     if near is not None:
-        distances[rows[~near]] = np.inf
         rows, rings, boundaries = rows[near], rings[near], boundaries[near]
     if len(rows):
         points = shapely.points([env.start, env.goal]) if ends is None else ends

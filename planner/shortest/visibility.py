@@ -58,7 +58,7 @@ from ..budget import Budget, seconds_left, timed_out
 from ..envelopes import ENVELOPE_KINDS, box_envelope
 from ..errors import InvalidEnvironment, NoPath
 from ..geometry import TOUCH_TOL, Array, as_points, tolerance
-from ..model import Circle, Obstacle, Plan, Robot, Shape, Wait, Workspace
+from ..model import Circle, Obstacle, Plan, Point, Robot, Shape, Wait, Workspace
 
 __all__ = [
     "ARC_STEP",
@@ -247,6 +247,19 @@ class StaticMap:
         """Is ``p`` at least ``safety`` from every obstacle (touching allowed) and in the workspace?"""
         q = np.asarray(p, dtype=np.float64).reshape(1, 2) - self._origin
         return bool(self._kernel.points_free(q)[0])
+
+    def clear_of_obstacles(self, p: Point) -> bool:
+        """Is nothing of the static obstacles within ``safety`` of ``p`` (touching counts as
+        within)? The kernel's exact distance to the shapes themselves, capped at ``safety``; what
+        :func:`planner.checks.check_environment` then need not measure for a start or goal
+        (``ends_clear``). ``False`` whenever this map cannot tell: the paper's boxes (its shapes
+        are not the obstacles) or a robot planned as a point (nothing is within 0).
+        """
+        s = self.safety
+        if self.envelope != "exact" or not s >= TOUCH_TOL:
+            return False
+        ox, oy = self._origin_xy
+        return bool(self._kernel.clearance(float(p[0]) - ox, float(p[1]) - oy, s) >= s)
 
     def segment_free(self, a: Array | Sequence[float], b: Array | Sequence[float]) -> bool:
         """Is segment ``a b`` free: at least ``safety`` from every obstacle, inside the workspace?

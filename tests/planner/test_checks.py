@@ -14,15 +14,18 @@ from hypothesis import strategies as st
 import planner
 from planner import Circle, Environment, Obstacle, PlannerError, Trajectory, polygon
 from planner.checks import StaticShapes, check_environment
+from planner.shortest.visibility import prepare
 from tests.scenarios import SCENARIO_NAMES, load_environment
 
 from .strategies import HEIGHT, WIDTH, environments
 
 
-def _outcome(env: Environment, static: StaticShapes | None = None) -> tuple[str, ...] | None:
+def _outcome(
+    env: Environment, static: StaticShapes | None = None, *, ends_clear: bool = False
+) -> tuple[str, ...] | None:
     """``None`` when ``env`` passes; else the error's class, message, obstacle, field and point."""
     try:
-        check_environment(env, static=static)
+        check_environment(env, static=static, ends_clear=ends_clear)
     except PlannerError as exc:
         return (type(exc).__name__, exc.message, str(exc.obstacle_id), str(exc.field), str(exc.point))
     return None
@@ -68,6 +71,34 @@ def test_any_start_and_goal_are_judged_alike_with_the_static_shapes(
     assert shapes_ is not None
     query = dataclasses.replace(env, start=(sx, sy), goal=(gx, gy))
     assert _outcome(query, shapes_) == _outcome(query)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    environments(max_static=5, max_moving=3),
+    st.floats(0.0, WIDTH),
+    st.floats(0.0, HEIGHT),
+    st.floats(0.0, WIDTH),
+    st.floats(0.0, HEIGHT),
+)
+def test_ends_a_prepared_map_finds_clear_are_judged_alike_without_measuring_the_static_shapes(
+    env: Environment, sx: float, sy: float, gx: float, gy: float
+) -> None:
+    """``planner.plan`` asks its map's kernel whether anything static is within radius + clearance
+    of the start and goal; where nothing is, the checks skip the static shapes for them. The map
+    is never wrong about that, and the outcome (moving obstacles, workspace) stays the same."""
+    shapes_ = _valid_shapes(env)
+    assert shapes_ is not None
+    m = prepare(env.static_obstacles, env.robot)
+    query = dataclasses.replace(env, start=(sx, sy), goal=(gx, gy))
+    for p in (query.start, query.goal):
+        if m.clear_of_obstacles(p):
+            nearest = min(
+                (float(o.shape.distance(np.array(p))) for o in env.static_obstacles), default=np.inf
+            )
+            assert nearest >= env.robot.safety - 1e-9
+    if m.clear_of_obstacles(query.start) and m.clear_of_obstacles(query.goal):
+        assert _outcome(query, shapes_, ends_clear=True) == _outcome(query)
 
 
 @pytest.mark.parametrize("gap", [-0.05, -2e-6, -5e-7, 0.0, 5e-7, 2e-6, 0.05])
