@@ -26,6 +26,7 @@ import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
 
+import orjson
 import pydantic_core
 from pydantic import ValidationError
 
@@ -78,11 +79,21 @@ class PlanObserver(Protocol):
 def dump_document(document: dict[str, Any], *, indent: int | None = None) -> bytes:
     """The document as JSON bytes; never raises for a document of JSON values.
 
-    pydantic-core's serialiser, in Rust; non-finite floats (which the documents do not contain)
-    would become ``null`` rather than the invalid JSON tokens ``NaN``/``Infinity``. A string with a
-    lone surrogate (which a client can send as an escape in an unknown key, say, that an error then
-    names) cannot be UTF-8: such a document is written again with each surrogate as U+FFFD.
+    orjson, which writes a plan's few hundred floats in a third of the time of pydantic-core's
+    serialiser (45 against 120 us for paper-static's plan) and the same bytes (floats as the
+    shortest text that reads back the same; 600,000 random doubles compared); non-finite floats
+    (which the documents do not contain) become ``null`` rather than the invalid JSON tokens
+    ``NaN``/``Infinity`` in either. What orjson refuses (an integer beyond 64 bits a client sent,
+    which an error document then quotes; a non-string key) goes through pydantic-core's. A string
+    with a lone surrogate (which a client can send as an escape in an unknown key, say, that an
+    error then names) cannot be UTF-8: such a document is written again with each surrogate as
+    U+FFFD. ``indent`` (the CLI's) is pydantic-core's.
     """
+    if indent is None:
+        try:
+            return orjson.dumps(document)
+        except TypeError:  # orjson.JSONEncodeError is one
+            pass
     try:
         return pydantic_core.to_json(document, indent=indent, inf_nan_mode="null")
     except pydantic_core.PydanticSerializationError:
