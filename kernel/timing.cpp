@@ -67,8 +67,8 @@ std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_fro
 
 Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double speed, double tol, double t_from,
                   Deadline& deadline, const std::vector<SafeInterval>* first_safe,
-                  const std::vector<SafeInterval>* last_safe) {
-    Chain ch;
+                  const std::vector<SafeInterval>* last_safe, std::pmr::memory_resource* memory) {
+    Chain ch{Chain::allocator_type(memory)};
     double s_base = 0;
     size_t n = polyline.size();
     // Scratch kept per thread: a search builds thousands of chains.
@@ -120,11 +120,16 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     ch.vertex.push_back(1);
     size_t m = ch.pts.size();
     ch.safe_at.resize(m);
-    ch.own.reserve(m);
+    size_t given = (first_safe ? 1 : 0) + (last_safe && (m > 1 || !first_safe) ? 1 : 0);
+    if (m > given) ch.own.reserve(m - given);  // an edge between two graph vertices has none of its own
+    auto view = [](const auto& v) { return Intervals{v.data(), v.size()}; };
     for (size_t j = 0; j < m; ++j) {
-        if (j == 0 && first_safe) ch.safe_at[j] = first_safe;
-        else if (j == m - 1 && last_safe) ch.safe_at[j] = last_safe;
-        else ch.safe_at[j] = &ch.own.emplace_back(standing_safe(movers, ch.pts[j], t_from));
+        if (j == 0 && first_safe) ch.safe_at[j] = view(*first_safe);
+        else if (j == m - 1 && last_safe) ch.safe_at[j] = view(*last_safe);
+        else {
+            std::vector<SafeInterval> here = standing_safe(movers, ch.pts[j], t_from);
+            ch.safe_at[j] = view(ch.own.emplace_back(here.begin(), here.end()));
+        }
     }
     return ch;
 }
@@ -132,7 +137,7 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
 namespace {
 
 // Earliest tau >= t outside every open window (sorted, disjoint); false if beyond `latest`.
-bool earliest_departure(double t, double latest, const std::vector<Window>& windows, double& tau, int32_t& blame) {
+bool earliest_departure(double t, double latest, const std::pmr::vector<Window>& windows, double& tau, int32_t& blame) {
     blame = -1;
     for (const Window& w : windows) {
         if (w.hi <= t) continue;
@@ -146,8 +151,9 @@ bool earliest_departure(double t, double latest, const std::vector<Window>& wind
 
 }  // namespace
 
-ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline) {
-    ChainSearch out;
+ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
+                         std::pmr::memory_resource* memory) {
+    ChainSearch out{ChainSearch::allocator_type(memory)};
     int32_t m = static_cast<int32_t>(chain.pts.size());
     out.base.resize(m + 1);
     for (int32_t j = 0; j < m; ++j) out.base[j + 1] = out.base[j] + static_cast<int32_t>(chain.safe(j).size());
@@ -160,13 +166,18 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
         }
     if (k0 < 0) return out;
     using Entry = std::tuple<double, int32_t, int32_t, int32_t, double, int32_t>;  // arrival, j, k, parent, dep, blame
-    std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
-    heap.push({t_start, 0, k0, -1, t_start, -1});
+    // The open list's storage is kept per thread (a search runs thousands of these), as a heap.
+    thread_local std::vector<Entry> heap;
+    heap.clear();
+    auto later = std::greater<Entry>();
+    out.labels.reserve(out.index.size());
+    heap.push_back({t_start, 0, k0, -1, t_start, -1});
     int32_t last = m - 1;
     while (!heap.empty()) {
         if (deadline.expired()) throw Expired{};
-        auto [arrival, j, k, parent, dep, blame] = heap.top();
-        heap.pop();
+        std::pop_heap(heap.begin(), heap.end(), later);
+        auto [arrival, j, k, parent, dep, blame] = heap.back();
+        heap.pop_back();
         if (out.index[out.base[j] + k] >= 0) continue;
         out.index[out.base[j] + k] = static_cast<int32_t>(out.labels.size());
         out.labels.push_back({arrival, j, k, parent, dep, blame});
@@ -184,7 +195,8 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
             int32_t why;
             if (!earliest_departure(start, std::min(hi, next[k2].hi - dt), chain.windows[j], tau, why)) continue;
             if (why < 0 && tau > arrival) why = next[k2].blame;
-            heap.push({tau + dt, j + 1, static_cast<int32_t>(k2), me, tau, why});
+            heap.push_back({tau + dt, j + 1, static_cast<int32_t>(k2), me, tau, why});
+            std::push_heap(heap.begin(), heap.end(), later);
         }
     }
     return out;
