@@ -74,11 +74,13 @@ class Graph {
         safe_done_.assign(n, 0);
     }
 
+    ChainScratch chain_scratch;  // the search's buffers for standing_safe, build_chain and search_chain
+
     size_t size() const { return pts_.size(); }
     V2 at(int32_t i) const { return pts_[i]; }
 
     const std::vector<SafeInterval>& safe(int32_t i) {
-        if (!safe_done_[i]) safe_[i] = standing_safe(movers_, pts_[i], 0.0), safe_done_[i] = 1;
+        if (!safe_done_[i]) safe_[i] = standing_safe(movers_, pts_[i], 0.0, chain_scratch), safe_done_[i] = 1;
         return safe_[i];
     }
 
@@ -273,6 +275,10 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
             res.status = TimedSearchResult::start_blocked;
             return res;
         }
+        // The chains and their searches live to the end of the search, in one arena (timing.hpp);
+        // declared first, it goes last.
+        std::pmr::monotonic_buffer_resource arena(64 * 1024);
+        ChainScratch& scratch = g.chain_scratch;
         std::vector<Chain> chains;
         std::unordered_map<uint64_t, int32_t> chain_of;  // edge (i, j): its chain, or -1 if a static obstacle cuts it
         chain_of.reserve(1024);
@@ -344,13 +350,13 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 if (fresh && g.free(i, j)) {
                     found->second = static_cast<int32_t>(chains.size());
                     chains.push_back(build_chain({g.at(i), g.at(j)}, movers, in.speed, in.tol, 0.0, deadline,
-                                                 &g.safe(i), &g.safe(j)));
+                                                 &g.safe(i), &g.safe(j), &arena, &scratch));
                 }
                 int32_t c = found->second;
                 if (c < 0) continue;  // a static obstacle cuts the edge
                 const Chain& chain = chains[c];
                 ++res.edges;
-                ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline);
+                ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline, &arena, &scratch);
                 int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
                 bool used = false;
                 int32_t sid = static_cast<int32_t>(searches.size());

@@ -31,10 +31,11 @@ void merge_windows_in_place(std::vector<Window>& w) {
 
 namespace {
 
-// safe_intervals, merging `forbidden` in place.
-std::vector<SafeInterval> safe_intervals_of(std::vector<Window>& forbidden, double t_from) {
+// safe_intervals into `out` (a std::vector, or a chain's pmr one), merging `forbidden` in place.
+template <class Out>
+void safe_intervals_into(std::vector<Window>& forbidden, double t_from, Out& out) {
     merge_windows_in_place(forbidden);
-    std::vector<SafeInterval> out;
+    out.clear();
     out.reserve(forbidden.size() + 1);
     double t = t_from;
     int32_t blame = -1;
@@ -45,37 +46,52 @@ std::vector<SafeInterval> safe_intervals_of(std::vector<Window>& forbidden, doub
         blame = x.mover;
     }
     if (t < kInf) out.push_back({t, kInf, blame});
-    return out;
+}
+
+// standing_safe into `out`, with the caller's buffers.
+template <class Out>
+void standing_safe_into(const Movers& movers, V2 p, double t_from, Out& out, ChainScratch& scratch) {
+    std::vector<Movers::Interval>& raw = scratch.raw;
+    std::vector<Window>& w = scratch.forbidden;
+    raw.clear();
+    movers.standing(p, t_from, raw);
+    w.clear();
+    for (const auto& x : raw) w.push_back({x.lo, x.hi, x.mover});
+    safe_intervals_into(w, t_from, out);
 }
 
 }  // namespace
 
 std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from) {
-    return safe_intervals_of(forbidden, t_from);
+    std::vector<SafeInterval> out;
+    safe_intervals_into(forbidden, t_from, out);
+    return out;
 }
 
 std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from) {
-    // Scratch kept per thread: a search asks this of every stopping point.
-    thread_local std::vector<Movers::Interval> raw;
-    thread_local std::vector<Window> w;
-    raw.clear();
-    movers.standing(p, t_from, raw);
-    w.clear();
-    for (const auto& x : raw) w.push_back({x.lo, x.hi, x.mover});
-    return safe_intervals_of(w, t_from);
+    ChainScratch scratch;
+    return standing_safe(movers, p, t_from, scratch);
+}
+
+std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from, ChainScratch& scratch) {
+    std::vector<SafeInterval> out;
+    standing_safe_into(movers, p, t_from, out, scratch);
+    return out;
 }
 
 Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double speed, double tol, double t_from,
                   Deadline& deadline, const std::vector<SafeInterval>* first_safe,
-                  const std::vector<SafeInterval>* last_safe, std::pmr::memory_resource* memory) {
+                  const std::vector<SafeInterval>* last_safe, std::pmr::memory_resource* memory,
+                  ChainScratch* scratch) {
     Chain ch{Chain::allocator_type(memory)};
     double s_base = 0;
     size_t n = polyline.size();
-    // Scratch kept per thread: a search builds thousands of chains.
-    thread_local std::vector<double> cuts;
-    thread_local std::vector<std::pair<int64_t, double>> groups;
-    thread_local LegRegions leg;
-    thread_local std::vector<Window> hop;
+    ChainScratch own_scratch;  // empty vectors: no allocation unless used, for a caller without one
+    ChainScratch& sc = scratch ? *scratch : own_scratch;
+    std::vector<double>& cuts = sc.cuts;
+    std::vector<std::pair<int64_t, double>>& groups = sc.groups;
+    LegRegions& leg = sc.leg;
+    std::vector<Window>& hop = sc.hop;
     for (size_t i = 0; i + 1 < n; ++i) {
         if (deadline.expired()) throw Expired{};
         V2 a = polyline[i], b = polyline[i + 1];
@@ -127,8 +143,9 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
         if (j == 0 && first_safe) ch.safe_at[j] = view(*first_safe);
         else if (j == m - 1 && last_safe) ch.safe_at[j] = view(*last_safe);
         else {
-            std::vector<SafeInterval> here = standing_safe(movers, ch.pts[j], t_from);
-            ch.safe_at[j] = view(ch.own.emplace_back(here.begin(), here.end()));
+            auto& here = ch.own.emplace_back();  // in the chain's memory
+            standing_safe_into(movers, ch.pts[j], t_from, here, sc);
+            ch.safe_at[j] = view(here);
         }
     }
     return ch;
@@ -152,7 +169,7 @@ bool earliest_departure(double t, double latest, const std::pmr::vector<Window>&
 }  // namespace
 
 ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
-                         std::pmr::memory_resource* memory) {
+                         std::pmr::memory_resource* memory, ChainScratch* scratch) {
     ChainSearch out{ChainSearch::allocator_type(memory)};
     int32_t m = static_cast<int32_t>(chain.pts.size());
     out.base.resize(m + 1);
@@ -165,9 +182,10 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
             break;
         }
     if (k0 < 0) return out;
-    using Entry = std::tuple<double, int32_t, int32_t, int32_t, double, int32_t>;  // arrival, j, k, parent, dep, blame
-    // The open list's storage is kept per thread (a search runs thousands of these), as a heap.
-    thread_local std::vector<Entry> heap;
+    using Entry = ChainScratch::Open;
+    // The open list, as a heap over the caller's buffer (a search runs thousands of these).
+    ChainScratch own_scratch;
+    std::vector<Entry>& heap = (scratch ? *scratch : own_scratch).open;
     heap.clear();
     auto later = std::greater<Entry>();
     out.labels.reserve(out.index.size());

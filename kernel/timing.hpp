@@ -12,6 +12,9 @@
 #pragma once
 
 #include <cstdint>
+#include <memory_resource>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "moving.hpp"
@@ -41,25 +44,58 @@ void merge_windows_in_place(std::vector<Window>& w);
 std::vector<SafeInterval> safe_intervals(std::vector<Window> forbidden, double t_from);
 // The safe intervals of standing at p.
 std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from);
+struct ChainScratch;
+// The same with a caller's buffers (see ChainScratch).
+std::vector<SafeInterval> standing_safe(const Movers& movers, V2 p, double t_from, ChainScratch& scratch);
+
+// A view of safe intervals held elsewhere (a graph's vertex, or a chain's own).
+struct Intervals {
+    const SafeInterval* p = nullptr;
+    size_t n = 0;
+    size_t size() const { return n; }
+    bool empty() const { return n == 0; }
+    const SafeInterval& operator[](size_t k) const { return p[k]; }
+    const SafeInterval* begin() const { return p; }
+    const SafeInterval* end() const { return p + n; }
+};
 
 // Stopping points along a polyline and what forbids standing at them and hopping between them.
+//
+// Its storage comes from a memory resource: a search that builds thousands of chains and keeps
+// them to its end gives them an arena (std::pmr::monotonic_buffer_resource), so that a chain's
+// dozen small vectors cost a pointer bump each rather than malloc and free (18 % of the search's
+// instructions on paper-dynamic before, much of it glibc consolidating its bins).
 struct Chain {
-    std::vector<V2> pts;
-    std::vector<double> s;
-    std::vector<std::vector<Window>> windows;  // of the hop j -> j + 1
-    std::vector<uint8_t> vertex;               // is point j a vertex of the polyline?
+    using allocator_type = std::pmr::polymorphic_allocator<std::byte>;
+    std::pmr::vector<V2> pts;
+    std::pmr::vector<double> s;
+    std::pmr::vector<std::pmr::vector<Window>> windows;  // of the hop j -> j + 1
+    std::pmr::vector<uint8_t> vertex;                    // is point j a vertex of the polyline?
 
     // The safe intervals of standing at point j: the caller's own for the end points it gave
     // (a search's vertices have theirs already: no copy per edge), else the chain's.
-    const std::vector<SafeInterval>& safe(size_t j) const { return *safe_at[j]; }
-    std::vector<const std::vector<SafeInterval>*> safe_at;
-    std::vector<std::vector<SafeInterval>> own;  // sized once: safe_at points into it (a move keeps that)
+    Intervals safe(size_t j) const { return safe_at[j]; }
+    std::pmr::vector<Intervals> safe_at;
+    std::pmr::vector<std::pmr::vector<SafeInterval>> own;  // sized once: safe_at points into it (a move keeps that)
 
-    Chain() = default;
+    explicit Chain(allocator_type a = {}) : pts(a), s(a), windows(a), vertex(a), safe_at(a), own(a) {}
     Chain(Chain&&) = default;
-    Chain& operator=(Chain&&) = default;
-    Chain(const Chain&) = delete;  // a copy's safe_at would point into the original
+    Chain& operator=(Chain&&) = delete;  // would copy between two resources; nothing needs it
+    Chain(const Chain&) = delete;        // a copy's safe_at would point into the original
     Chain& operator=(const Chain&) = delete;
+};
+
+// Buffers a caller building many chains reuses from one to the next (a search keeps one): passed
+// in rather than kept per thread, since in a shared library every use of a thread_local calls
+// __tls_get_addr (5 % of paper-dynamic's search when they were).
+struct ChainScratch {
+    std::vector<double> cuts;
+    std::vector<std::pair<int64_t, double>> groups;
+    LegRegions leg;
+    std::vector<Window> hop, forbidden;
+    std::vector<Movers::Interval> raw;
+    using Open = std::tuple<double, int32_t, int32_t, int32_t, double, int32_t>;  // arrival, j, k, parent, dep, blame
+    std::vector<Open> open;  // search_chain's heap
 };
 
 // `first_safe` / `last_safe`: the safe intervals of the polyline's end points when the caller
@@ -67,7 +103,9 @@ struct Chain {
 // must outlive it.
 Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double speed, double tol, double t_from,
                   Deadline& deadline, const std::vector<SafeInterval>* first_safe = nullptr,
-                  const std::vector<SafeInterval>* last_safe = nullptr);
+                  const std::vector<SafeInterval>* last_safe = nullptr,
+                  std::pmr::memory_resource* memory = std::pmr::get_default_resource(),
+                  ChainScratch* scratch = nullptr);
 
 // Earliest arrival at stopping point j within its safe interval k.
 struct ChainLabel {
@@ -79,15 +117,22 @@ struct ChainLabel {
 };
 
 struct ChainSearch {
-    std::vector<ChainLabel> labels;
-    std::vector<int32_t> index;  // (j, k) -> label, -1 when unreached; row j starts at base[j]
-    std::vector<int32_t> base;
+    using allocator_type = std::pmr::polymorphic_allocator<std::byte>;
+    std::pmr::vector<ChainLabel> labels;
+    std::pmr::vector<int32_t> index;  // (j, k) -> label, -1 when unreached; row j starts at base[j]
+    std::pmr::vector<int32_t> base;
     int32_t at(int32_t j, int32_t k) const { return index[base[j] + k]; }
+
+    explicit ChainSearch(allocator_type a = {}) : labels(a), index(a), base(a) {}
+    ChainSearch(ChainSearch&&) = default;
+    ChainSearch& operator=(ChainSearch&&) = delete;
 };
 
 // Labels of every reachable state; the robot is at point 0 at t_start and may stand there until
-// start_latest (the end of its safe interval when larger).
-ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline);
+// start_latest (the end of its safe interval when larger). Storage from `memory`, as a chain's.
+ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
+                         std::pmr::memory_resource* memory = std::pmr::get_default_resource(),
+                         ChainScratch* scratch = nullptr);
 
 // A wait of a plan: where, from when, how long, for which mover (-1: none to blame).
 struct TimedWait {
