@@ -282,7 +282,10 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
         std::vector<Chain> chains;
         std::unordered_map<uint64_t, int32_t> chain_of;  // edge (i, j): its chain, or -1 if a static obstacle cuts it
         chain_of.reserve(1024);
+        // The chain searches states point to; the last is the one being filled next, whose
+        // storage is reused for the next edge unless a state keeps it.
         std::vector<ChainSearch> searches;
+        searches.emplace_back(ChainSearch::allocator_type(&arena));
         // Per state (vertex i, safe interval k): its earliest arrival found, how, and whether it
         // was expanded; a vertex's row is made when the search first reaches it.
         std::vector<std::vector<State>> states(g.size());
@@ -356,10 +359,11 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                 if (c < 0) continue;  // a static obstacle cuts the edge
                 const Chain& chain = chains[c];
                 ++res.edges;
-                ChainSearch search = search_chain(chain, in.speed, arrival, g.safe(i)[k].hi, deadline, &arena, &scratch);
+                ChainSearch& search = searches.back();
+                search_chain(search, chain, in.speed, arrival, g.safe(i)[k].hi, deadline, &scratch);
                 int32_t last = static_cast<int32_t>(chain.pts.size()) - 1;
                 bool used = false;
-                int32_t sid = static_cast<int32_t>(searches.size());
+                int32_t sid = static_cast<int32_t>(searches.size()) - 1;
                 for (size_t kk = 0; kk < chain.safe(last).size(); ++kk) {
                     int32_t lab = search.at(last, static_cast<int32_t>(kk));
                     if (lab < 0) continue;
@@ -372,7 +376,7 @@ TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& stand
                     heap.push({t + h(j), t, j, static_cast<int32_t>(kk), -1, -1});
                     used = true;
                 }
-                if (used) searches.push_back(std::move(search));
+                if (used) searches.emplace_back(ChainSearch::allocator_type(&arena));  // keep this one
                 continue;
             }
             State& expanded = state_of(i, k);

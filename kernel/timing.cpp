@@ -171,6 +171,13 @@ bool earliest_departure(double t, double latest, const std::pmr::vector<Window>&
 ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
                          std::pmr::memory_resource* memory, ChainScratch* scratch) {
     ChainSearch out{ChainSearch::allocator_type(memory)};
+    search_chain(out, chain, speed, t_start, start_latest, deadline, scratch);
+    return out;
+}
+
+void search_chain(ChainSearch& out, const Chain& chain, double speed, double t_start, double start_latest,
+                  Deadline& deadline, ChainScratch* scratch) {
+    out.labels.clear();
     int32_t m = static_cast<int32_t>(chain.pts.size());
     out.base.resize(m + 1);
     for (int32_t j = 0; j < m; ++j) out.base[j + 1] = out.base[j] + static_cast<int32_t>(chain.safe(j).size());
@@ -181,7 +188,7 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
             k0 = static_cast<int32_t>(k);
             break;
         }
-    if (k0 < 0) return out;
+    if (k0 < 0) return;
     using Entry = ChainScratch::Open;
     // The open list, as a heap over the caller's buffer (a search runs thousands of these).
     ChainScratch own_scratch;
@@ -217,7 +224,6 @@ ChainSearch search_chain(const Chain& chain, double speed, double t_start, doubl
             std::push_heap(heap.begin(), heap.end(), later);
         }
     }
-    return out;
 }
 
 void trace_chain(const ChainSearch& search, int32_t end, const Chain& chain, std::vector<Row>& rows,

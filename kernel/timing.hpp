@@ -133,6 +133,10 @@ struct ChainSearch {
 ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
                          std::pmr::memory_resource* memory = std::pmr::get_default_resource(),
                          ChainScratch* scratch = nullptr);
+// The same into `out`, whose storage is reused (a search that drops most of its chain searches
+// fills one again and again rather than growing its arena by each).
+void search_chain(ChainSearch& out, const Chain& chain, double speed, double t_start, double start_latest,
+                  Deadline& deadline, ChainScratch* scratch = nullptr);
 
 // A wait of a plan: where, from when, how long, for which mover (-1: none to blame).
 struct TimedWait {
