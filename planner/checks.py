@@ -193,7 +193,8 @@ _RING_MAX_VERTICES = 64
 def _moving_rings(polygons: list[tuple[int, Obstacle]]) -> tuple[NDArray[np.object_], NDArray[np.object_]]:
     """The moving polygons' GEOS rings and boundaries, as :func:`_check_polygons` checks them, each
     small one checked once per process: a robot's loop sends the same moving shapes with every
-    request (only their motions change), and GEOS costs ~0.1 ms per query for four quadrilaterals.
+    request (only their motions change), and GEOS and the numpy around it cost 0.26 ms a query for
+    paper-dynamic's four quadrilaterals.
 
     Only valid polygons are kept, so the first problem raised is the same as without the memo.
     Dictionary reads and writes are atomic under the GIL; two threads at worst check a polygon twice.

@@ -139,7 +139,7 @@ class StaticMap:
         tol: float,
         origin: Array,
         workspace: Workspace | None,
-        extent: float = 0.0,
+        extent: float,
     ) -> None:
         self._kernel = kernel
         self._origin = _frozen(origin)
@@ -249,11 +249,11 @@ class StaticMap:
         return bool(self._kernel.points_free(q)[0])
 
     def clear_of_obstacles(self, p: Point) -> bool:
-        """Is nothing of the static obstacles within ``safety`` of ``p`` (touching counts as
-        within)? The kernel's exact distance to the shapes themselves, capped at ``safety``; what
-        :func:`planner.checks.check_environment` then need not measure for a start or goal
+        """Is every static obstacle at least ``safety`` from ``p`` (inside one, the distance is
+        0)? The kernel's exact distance to the shapes themselves, capped at ``safety``; such a
+        start or goal :func:`planner.checks.check_environment` need not measure against them
         (``ends_clear``). ``False`` whenever this map cannot tell: the paper's boxes (its shapes
-        are not the obstacles) or a robot planned as a point (nothing is within 0).
+        are not the obstacles) or a robot planned as a point (every distance is at least 0).
         """
         s = self.safety
         if self.envelope != "exact" or not s >= TOUCH_TOL:
