@@ -98,6 +98,11 @@ def check_environment(
         for name, p in (("start", env.start), ("goal", env.goal)):
             if not ws.contains(p):
                 raise InvalidEnvironment(f"{name} {p} lies outside the workspace", field=name, point=p)
+    if static is not None and ends_clear and not any(o.trajectory is not None for o in env.obstacles):
+        # Nothing this query adds needs measuring: a robot's loop on a prepared static map.
+        if _static_kinds(env) != static.kinds:
+            raise ValueError("the static shapes given are not those of this environment's static part")
+        return static
     polygons: list[tuple[int, Obstacle]] = []
     circles: list[tuple[int, Obstacle]] = []
     for i, o in enumerate(env.obstacles):

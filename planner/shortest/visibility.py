@@ -510,9 +510,13 @@ def path_plan(path: Array, speed: float, *, envelope: str, stats: dict[str, Any]
     pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     if len(pts) == 1:
         pts = np.vstack((pts, pts))
-    steps = np.hypot(*np.diff(pts, axis=0).T)
-    times = np.r_[0.0, np.cumsum(steps)] / speed
-    waypoints = np.column_stack((pts, times))
+    d = pts[1:] - pts[:-1]
+    steps = np.hypot(d[:, 0], d[:, 1])
+    waypoints = np.empty((len(pts), 3))
+    waypoints[:, :2] = pts
+    waypoints[0, 2] = 0.0
+    np.cumsum(steps, out=waypoints[1:, 2])
+    waypoints[:, 2] /= speed
     waypoints.setflags(write=False)
     length = float(steps.sum())
     return Plan(
