@@ -332,13 +332,20 @@ class Plan:
         """The waypoints as Python floats, and ``(i, length)`` of each move (from row ``i`` to
         ``i + 1``, of non-zero length): what :attr:`segments` and a plan document are made of, with
         one conversion from numpy for all values (a ``float()`` per value costs more)."""
+        rows, moves, _ = self.rows_moves_and_length()
+        return rows, moves
+
+    def rows_moves_and_length(self) -> tuple[list[list[float]], list[tuple[int, float]], float]:
+        """:meth:`rows_and_moves` and :attr:`length` from one pass over the waypoints (a plan
+        document needs all three; the same values as each alone)."""
         w = np.asarray(self.waypoints, dtype=np.float64)
         rows: list[list[float]] = w.tolist()
         if len(w) < 2:
-            return rows, []
-        lengths = np.hypot(*np.diff(w[:, :2], axis=0).T)
+            return rows, [], 0.0
+        d = w[1:, :2] - w[:-1, :2]
+        lengths = np.hypot(d[:, 0], d[:, 1])
         moving = np.flatnonzero(lengths > 0)
-        return rows, list(zip(moving.tolist(), lengths[moving].tolist(), strict=True))
+        return rows, list(zip(moving.tolist(), lengths[moving].tolist(), strict=True)), float(lengths.sum())
 
     @property
     def length(self) -> float:

@@ -204,11 +204,13 @@ def _pt(p: Any) -> list[float]:
 def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, Any]:
     """The response document of a plan (``status: "ok"``), as plain JSON-able values.
 
-    Built from the waypoints' Python floats in one pass (:meth:`planner.model.Plan.rows_and_moves`),
+    Built from the waypoints' Python floats in one pass (:meth:`planner.model.Plan.rows_moves_and_length`),
     without a :class:`~planner.model.Segment` object per move: a plan around curved envelopes has
-    dozens of short moves.
+    dozens of short moves. A move's ``end`` and the next one's ``start`` are one list (the document
+    is written out, never edited in place).
     """
-    rows, moves = plan.rows_and_moves()
+    rows, moves, length = plan.rows_moves_and_length()
+    xy = [r[:2] for r in rows]
     doc: dict[str, Any] = {
         "status": "ok",
         "algorithm": plan.algorithm,
@@ -216,8 +218,8 @@ def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, 
         "waypoints": [{"x": x, "y": y, "t": t} for x, y, t in rows],
         "segments": [
             {
-                "start": rows[i][:2],
-                "end": rows[i + 1][:2],
+                "start": xy[i],
+                "end": xy[i + 1],
                 "t_start": rows[i][2],
                 "t_end": rows[i + 1][2],
                 "length": d,
@@ -233,7 +235,7 @@ def plan_document(plan: pm.Plan, *, request_id: str | None = None) -> dict[str, 
             }
             for w in plan.waits
         ],
-        "length": float(plan.length),
+        "length": length,
         "duration": rows[-1][2] if rows else 0.0,
         "lower_bound": None if plan.lower_bound is None else float(plan.lower_bound),
         "compute_ms": float(plan.compute_ms),

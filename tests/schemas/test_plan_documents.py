@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import TypeAdapter
 
 from planner import GoalBlocked, NoPath
@@ -51,6 +53,28 @@ def test_plan_document_segments_are_the_plans_segments() -> None:
     ]
     assert doc["waypoints"] == [{"x": x, "y": y, "t": t} for x, y, t in plan.waypoints.tolist()]
     assert (doc["length"], doc["duration"]) == (plan.length, plan.duration)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6), st.booleans()), min_size=1, max_size=60)
+)
+def test_a_documents_figures_are_the_plans_to_the_bit(steps: list[tuple[float, float, bool]]) -> None:
+    """The document takes its segments and length from one pass over the waypoints; they are the
+    plan's own, exactly (waits included: a step that stays put is no segment)."""
+    rows, t = [], 0.0
+    for x, y, stay in steps:
+        if stay and rows:
+            x, y = rows[-1][0], rows[-1][1]
+        rows.append([x, y, t])
+        t += 1.0
+    plan = Plan(waypoints=np.array(rows), waits=(), algorithm="visibility", envelope="exact")
+    doc = plan_document(plan)
+    assert doc["length"] == plan.length
+    assert doc["segments"] == [
+        {"start": [*s.start], "end": [*s.end], "t_start": s.t_start, "t_end": s.t_end, "length": s.length}
+        for s in plan.segments
+    ]
 
 
 def test_request_id_is_left_out_when_there_is_none() -> None:
