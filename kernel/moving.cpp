@@ -158,19 +158,61 @@ bool LegRegions::departures(const Region& r, double s0, double s1, double speed,
         lo += s0 / speed, hi += s0 / speed;
         return hi > lo;
     }
-    // t - (s - s0) / speed over the polygon clipped to s0 <= s <= s1.
-    std::vector<V2>& p = clip_a_;
-    std::vector<V2>& scratch = clip_b_;
-    p.assign(pool.begin() + r.begin, pool.begin() + r.end);
-    if (r.s_lo < s0) clip_convex(p, {-1, 0}, -s0, scratch);
-    if (!p.empty() && r.s_hi > s1) clip_convex(p, {1, 0}, s1, scratch);
-    if (p.size() < 3) return false;
+    // t - (s - s0) / speed over the polygon clipped to s0 <= s <= s1: the two clips of
+    // clip_convex (s >= s0, then s <= s1) streamed vertex by vertex into the extremes, with the
+    // same arithmetic, so the same points and extremes without copying the polygon twice (this
+    // runs for every region on every hop of every chain).
     lo = kInf, hi = -kInf;
-    for (V2 q : p) {
+    int32_t kept = 0;
+    auto sink = [&](V2 q) {
         double tau = q.y - (q.x - s0) / speed;
         lo = std::min(lo, tau), hi = std::max(hi, tau);
+        ++kept;
+    };
+    // One clip against n.x * s <= c (n.x = +-1), as a stage of a pipeline: vertices in, clipped
+    // vertices out to `next`, the closing edge on finish().
+    auto stage = [](double nx, double c, auto& next) {
+        struct Stage {
+            double nx, c;
+            decltype(next)& out;
+            bool any = false;
+            V2 first{}, prev{};
+            double vfirst = 0, vprev = 0;
+            double value(V2 q) const { return (nx * q.x + 0.0) - c; }  // clip_convex's value()
+            void edge(V2 cur, double vc, V2 nxt, double vn) {
+                if (vc <= 0) out(cur);
+                if ((vc < 0 && vn > 0) || (vn < 0 && vc > 0)) {
+                    double f = vc / (vc - vn);
+                    out(cur + f * (nxt - cur));
+                }
+            }
+            void operator()(V2 q) {
+                double v = value(q);
+                if (!any) first = q, vfirst = v, any = true;
+                else edge(prev, vprev, q, v);
+                prev = q, vprev = v;
+            }
+            void finish() {
+                if (any) edge(prev, vprev, first, vfirst);
+            }
+        };
+        return Stage{nx, c, next};
+    };
+    auto upper = stage(1.0, s1, sink);
+    auto lower_then_upper = stage(-1.0, -s0, upper);
+    auto lower = stage(-1.0, -s0, sink);
+    bool clip_lo = r.s_lo < s0, clip_hi = r.s_hi > s1;  // as clip_convex is called
+    for (int32_t k = r.begin; k < r.end; ++k) {
+        V2 q = pool[k];
+        if (clip_lo && clip_hi) lower_then_upper(q);
+        else if (clip_lo) lower(q);
+        else if (clip_hi) upper(q);
+        else sink(q);
     }
-    return hi > lo;
+    if (clip_lo && clip_hi) lower_then_upper.finish(), upper.finish();
+    else if (clip_lo) lower.finish();
+    else if (clip_hi) upper.finish();
+    return kept >= 3 && hi > lo;  // the clipped polygon has three vertices or more
 }
 
 bool LegRegions::time_span(const Region& r, double& lo, double& hi) const {
