@@ -107,9 +107,6 @@ class LegRegions {
     bool departures(const Region& r, double s0, double s1, double speed, double& lo, double& hi) const;
     // Open interval of times the region spans (its extent along t).
     bool time_span(const Region& r, double& lo, double& hi) const;
-
-  private:
-    mutable std::vector<V2> clip_a_, clip_b_;
 };
 
 class Movers {

@@ -3,7 +3,7 @@
 
 #include <algorithm>
 #include <map>
-#include <queue>
+#include <optional>
 #include <tuple>
 
 namespace detour {
@@ -86,8 +86,8 @@ Chain build_chain(const std::vector<V2>& polyline, const Movers& movers, double 
     Chain ch{Chain::allocator_type(memory)};
     double s_base = 0;
     size_t n = polyline.size();
-    ChainScratch own_scratch;  // empty vectors: no allocation unless used, for a caller without one
-    ChainScratch& sc = scratch ? *scratch : own_scratch;
+    std::optional<ChainScratch> own;  // only for a caller without its own
+    ChainScratch& sc = scratch ? *scratch : own.emplace();
     std::vector<double>& cuts = sc.cuts;
     std::vector<std::pair<int64_t, double>>& groups = sc.groups;
     LegRegions& leg = sc.leg;
@@ -168,10 +168,9 @@ bool earliest_departure(double t, double latest, const std::pmr::vector<Window>&
 
 }  // namespace
 
-ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
-                         std::pmr::memory_resource* memory, ChainScratch* scratch) {
-    ChainSearch out{ChainSearch::allocator_type(memory)};
-    search_chain(out, chain, speed, t_start, start_latest, deadline, scratch);
+ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline) {
+    ChainSearch out;
+    search_chain(out, chain, speed, t_start, start_latest, deadline);
     return out;
 }
 
@@ -191,8 +190,8 @@ void search_chain(ChainSearch& out, const Chain& chain, double speed, double t_s
     if (k0 < 0) return;
     using Entry = ChainScratch::Open;
     // The open list, as a heap over the caller's buffer (a search runs thousands of these).
-    ChainScratch own_scratch;
-    std::vector<Entry>& heap = (scratch ? *scratch : own_scratch).open;
+    std::optional<ChainScratch> own;  // only for a caller without its own
+    std::vector<Entry>& heap = (scratch ? *scratch : own.emplace()).open;
     heap.clear();
     auto later = std::greater<Entry>();
     out.labels.reserve(out.index.size());

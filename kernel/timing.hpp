@@ -53,7 +53,6 @@ struct Intervals {
     const SafeInterval* p = nullptr;
     size_t n = 0;
     size_t size() const { return n; }
-    bool empty() const { return n == 0; }
     const SafeInterval& operator[](size_t k) const { return p[k]; }
     const SafeInterval* begin() const { return p; }
     const SafeInterval* end() const { return p + n; }
@@ -129,12 +128,10 @@ struct ChainSearch {
 };
 
 // Labels of every reachable state; the robot is at point 0 at t_start and may stand there until
-// start_latest (the end of its safe interval when larger). Storage from `memory`, as a chain's.
-ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline,
-                         std::pmr::memory_resource* memory = std::pmr::get_default_resource(),
-                         ChainScratch* scratch = nullptr);
-// The same into `out`, whose storage is reused (a search that drops most of its chain searches
-// fills one again and again rather than growing its arena by each).
+// start_latest (the end of its safe interval when larger).
+ChainSearch search_chain(const Chain& chain, double speed, double t_start, double start_latest, Deadline& deadline);
+// The same into `out`, whose storage (from its own resource) is reused: a search that drops most
+// of its chain searches fills one again and again rather than growing its arena by each.
 void search_chain(ChainSearch& out, const Chain& chain, double speed, double t_start, double start_latest,
                   Deadline& deadline, ChainScratch* scratch = nullptr);
 

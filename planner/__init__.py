@@ -149,10 +149,11 @@ def _ends_clear(env: Environment, prepared: Prepared | None) -> bool:
     them against the static shapes (:func:`planner.checks.check_environment`, ``ends_clear``)."""
     from .shortest.visibility import StaticMap
 
-    m = prepared.static_map if prepared is not None else None
+    if prepared is None:
+        return False
+    m, o = prepared.static_map, prepared.origin
     if not isinstance(m, StaticMap) or m.safety != env.robot.safety:
         return False
-    o = prepared.origin if prepared is not None else (0.0, 0.0)
     local = [(p[0] - o[0], p[1] - o[1]) for p in (env.start, env.goal)]
     return all(m.clear_of_obstacles(p) for p in local)
 
