@@ -55,48 +55,43 @@ def test_each_scenario_is_judged_alike_with_its_static_shapes(name: str) -> None
     assert _outcome(env, shapes_) == _outcome(env)
 
 
-@settings(max_examples=150, deadline=None)
-@given(
+# Random environments with a start and goal anywhere in the box: free, touching or blocked.
+queries = st.builds(
+    lambda env, sx, sy, gx, gy: dataclasses.replace(env, start=(sx, sy), goal=(gx, gy)),
     environments(max_static=5, max_moving=3),
     st.floats(0.0, WIDTH),
     st.floats(0.0, HEIGHT),
     st.floats(0.0, WIDTH),
     st.floats(0.0, HEIGHT),
 )
-def test_any_start_and_goal_are_judged_alike_with_the_static_shapes(
-    env: Environment, sx: float, sy: float, gx: float, gy: float
-) -> None:
+
+
+@settings(max_examples=150, deadline=None)
+@given(queries)
+def test_any_start_and_goal_are_judged_alike_with_the_static_shapes(query: Environment) -> None:
     """Blocked starts and goals (static and moving obstacles) come out the same, to the message."""
-    shapes_ = _valid_shapes(env)
+    shapes_ = _valid_shapes(query)
     assert shapes_ is not None
-    query = dataclasses.replace(env, start=(sx, sy), goal=(gx, gy))
     assert _outcome(query, shapes_) == _outcome(query)
 
 
 @settings(max_examples=150, deadline=None)
-@given(
-    environments(max_static=5, max_moving=3),
-    st.floats(0.0, WIDTH),
-    st.floats(0.0, HEIGHT),
-    st.floats(0.0, WIDTH),
-    st.floats(0.0, HEIGHT),
-)
+@given(queries)
 def test_ends_a_prepared_map_finds_clear_are_judged_alike_without_measuring_the_static_shapes(
-    env: Environment, sx: float, sy: float, gx: float, gy: float
+    query: Environment,
 ) -> None:
     """``planner.plan`` asks its map's kernel whether anything static is within radius + clearance
     of the start and goal; where nothing is, the checks skip the static shapes for them. The map
     is never wrong about that, and the outcome (moving obstacles, workspace) stays the same."""
-    shapes_ = _valid_shapes(env)
+    shapes_ = _valid_shapes(query)
     assert shapes_ is not None
-    m = prepare(env.static_obstacles, env.robot)
-    query = dataclasses.replace(env, start=(sx, sy), goal=(gx, gy))
+    m = prepare(query.static_obstacles, query.robot)
     for p in (query.start, query.goal):
         if m.clear_of_obstacles(p):
             nearest = min(
-                (float(o.shape.distance(np.array(p))) for o in env.static_obstacles), default=np.inf
+                (float(o.shape.distance(np.array(p))) for o in query.static_obstacles), default=np.inf
             )
-            assert nearest >= env.robot.safety - 1e-9
+            assert nearest >= query.robot.safety - 1e-9
     if m.clear_of_obstacles(query.start) and m.clear_of_obstacles(query.goal):
         assert _outcome(query, shapes_, ends_clear=True) == _outcome(query)
 
