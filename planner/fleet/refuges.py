@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..geometry import Array, point_segment_distance
+from ..geometry import Array, Flags, point_segment_distance
 from ..model import Obstacle, Workspace
 
 __all__ = ["refuge_points", "OFFSETS", "MAX_SAMPLES"]
@@ -59,7 +59,7 @@ def _samples(path: Array, step: float) -> tuple[Array, Array]:
     return np.array(pts), np.array(normals)
 
 
-def _clear_of_static(points: Array, obstacles: Sequence[Obstacle], keep: float) -> Array:
+def _clear_of_static(points: Array, obstacles: Sequence[Obstacle], keep: float) -> Flags:
     """Mask of ``points`` at least ``keep`` from every static obstacle (bounding boxes first)."""
     ok = np.ones(len(points), dtype=bool)
     still = [o for o in obstacles if not o.is_moving]
@@ -76,7 +76,7 @@ def _clear_of_static(points: Array, obstacles: Sequence[Obstacle], keep: float) 
     return ok
 
 
-def _clear_of_paths(points: Array, paths: Sequence[tuple[Array, float]]) -> Array:
+def _clear_of_paths(points: Array, paths: Sequence[tuple[Array, float]]) -> Flags:
     """Mask of ``points`` farther than each path's distance from that path (a polyline, or a point)."""
     ok = np.ones(len(points), dtype=bool)
     for poly, keep in paths:
