@@ -10,6 +10,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/unique_ptr.h>
 
+#include <limits>
 #include <memory>
 #include <stdexcept>
 
@@ -47,7 +48,7 @@ nb::ndarray<nb::numpy, T> owned(std::vector<T>&& data, std::initializer_list<siz
 
 std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& offsets, const Points& discs,
                                          double safety, double tol, nb::object workspace, double seconds,
-                                         int64_t memo_bytes) {
+                                         int64_t memo_bytes, int32_t reach_from) {
     std::vector<V2> verts = as_points(vertices);
     std::vector<int32_t> offs(offsets.data(), offsets.data() + offsets.shape(0));
     if (!offs.empty() && (offs.front() != 0 || offs.back() != static_cast<int32_t>(verts.size())))
@@ -69,7 +70,8 @@ std::unique_ptr<detour::StaticMap> build(const Points& vertices, const Ints& off
         nb::gil_scoped_release release;
         detour::Deadline deadline(seconds);
         try {
-            out = std::make_unique<detour::StaticMap>(verts, offs, ds, safety, tol, has_ws, ws, deadline, memo_bytes);
+            out = std::make_unique<detour::StaticMap>(verts, offs, ds, safety, tol, has_ws, ws, deadline, memo_bytes,
+                                                      reach_from);
         } catch (const detour::Expired&) {
             expired = true;
         }
@@ -150,9 +152,11 @@ NB_MODULE(_kernel, m) {
 
     nb::class_<detour::StaticMap>(m, "StaticMap")
         .def_static("build", &build, "vertices"_a, "offsets"_a, "discs"_a, "safety"_a, "tol"_a,
-                    "workspace"_a.none(), "seconds"_a, "memo_bytes"_a = -1,
+                    "workspace"_a.none(), "seconds"_a, "memo_bytes"_a = -1, "reach_from"_a = -1,
                     "Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what "
-                    "the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB).")
+                    "the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB); reach_from: how many "
+                    "circles a band of the node grid must hold for the search to prune it by reach (negative: the "
+                    "default; 0: always).")
         .def_prop_ro("memo_bytes", [](const detour::StaticMap& s) { return s.tangent_memo().bytes(); },
                      "Bytes the searches' memo holds now (at most its budget, counted in nbytes).")
         .def_prop_ro("point_mode", &detour::StaticMap::point_mode)
@@ -212,6 +216,19 @@ NB_MODULE(_kernel, m) {
                 return owned(std::move(out), {n});
             },
             "a"_a, "b"_a, "thr"_a, "Is each segment a[k] b[k] free, keeping clearance thr?")
+        .def(
+            "reach",
+            [](const detour::StaticMap& s, int32_t v, int sigma) {
+                if (v < 0 || static_cast<size_t>(v) >= s.nodes().size()) throw std::out_of_range("no such node");
+                if (sigma != 1 && sigma != -1) throw std::invalid_argument("sigma is 1 or -1");
+                detour::Reach r;
+                detour::Scratch scratch;
+                s.reach(v, sigma, std::numeric_limits<double>::infinity(), r, scratch);
+                return owned(std::vector<double>(r.d, r.d + detour::Reach::kSectors), {size_t{detour::Reach::kSectors}});
+            },
+            "v"_a, "sigma"_a,
+            "Node v's reach wrapped sigma (1: counter-clockwise): for each of the equal sectors of directions "
+            "from angle -pi, a length no free tangent leaving the circle in that sector exceeds.")
         .def(
             "points_free",
             [](const detour::StaticMap& s, const Points& p) {

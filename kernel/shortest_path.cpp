@@ -17,13 +17,22 @@
 // only as far as they are offered; a label whose arrival another settled label of the same circle
 // reaches at no more cost is not expanded.
 //
-// The bands of the map's own circles, and whether their segments are free, depend on the map
-// alone: they are kept in its memo (tangent_memo.hpp) for later queries, which then only order
-// them for their own goal.
+// Among many obstacles the heuristic is good but most tangents are blocked: of the hundreds a
+// circle has within the f of the path, on a 10,000-obstacle map, a few dozen are free. The
+// circle's reach (StaticMap::reach: how far a free tangent can run, by direction, bounded by the
+// obstacles every ray of a sector passes through) drops the provably blocked ones before they
+// are ordered or tested, and the bands beyond it (a band records the directions in which the
+// next one can still hold a free tangent). A query works a circle's reach out only as far as the
+// bands it gathers need, and only for bands of many circles.
+//
+// The bands of the map's own circles (pruned so), and whether their segments are free, depend on
+// the map alone: they are kept in its memo (tangent_memo.hpp) for later queries, which then only
+// order them for their own goal.
 #include "shortest_path.hpp"
 
 #include <algorithm>
 #include <limits>
+#include <memory>
 #include <queue>
 #include <unordered_map>
 #include <utility>
@@ -36,6 +45,15 @@ namespace {
 
 constexpr int kFirstBand = 3;  // band 0: node-grid rings [0, 3); band b: [3 * 2^(b-1), 3 * 2^b)
 constexpr double kAngleTol = 1e-9;
+// How many items grid g holds in the cells less than r rings from cell (i0, j0).
+int32_t within_rings(const Grid& g, int i0, int j0, int r) {
+    if (r <= 0) return 0;
+    int ia = std::max(0, i0 - r + 1), ib = std::min(g.nx - 1, i0 + r - 1);
+    int ja = std::max(0, j0 - r + 1), jb = std::min(g.ny - 1, j0 + r - 1);
+    int32_t n = 0;
+    for (int j = ja; j <= jb && ia <= ib; ++j) n += g.start[j * g.nx + ib + 1] - g.start[j * g.nx + ia];
+    return n;
+}
 
 struct Cand {
     int32_t to;
@@ -156,6 +174,7 @@ class Search {
         return (2 * static_cast<uint64_t>(a) + (sa > 0)) * width + 2 * static_cast<uint64_t>(b) + (sb > 0);
     }
     BandView& band(int32_t v, int sigma, int b);
+
     bool tangent_to(int32_t v, int sigma, int32_t w, int sw, Cand& k) const;
     // A start touching node w's circle (no tangent from it) joins the circle where it stands.
     bool on_circle(int32_t v, int32_t w, int sw, Cand& k) const {
@@ -174,8 +193,14 @@ class Search {
     void expand(int32_t id);
     void offer(int32_t id, int b, int32_t pos);
     void push(int32_t id, const Cand& k, std::atomic<uint8_t>* segment);
-    double band_bound(const Label& L, int b) const;
-    void gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std::vector<uint8_t>& sectors);
+    double band_bound(const Label& L, int b, const std::bitset<Reach::kSectors>& onward) const;
+    // Returns the sectors through which band b + 1 may hold free tangents (TangentBand::onward).
+    std::bitset<Reach::kSectors> gather(int32_t v, int sigma, int b, std::vector<Tangent>& out,
+                                        std::vector<uint8_t>& sectors);
+    // The shortest length of a tangent of band b of circle v.
+    double band_min(int32_t v, int b) const {
+        return std::max(0.0, ((kFirstBand << (b - 1)) - 1) * m_.node_grid().cell - rho(v) - m_.max_rho());
+    }
     bool valid(const Label& L);
     bool dominated(const Label& L);
     void tick() {
@@ -193,6 +218,7 @@ class Search {
     std::vector<Label> labels_;
     std::priority_queue<Entry> heap_;
     std::unordered_map<uint64_t, BandView> bands_cache_;
+    std::unordered_map<uint64_t, Reach> reach_;  // by circle and wrap, as far as worked out
     std::vector<Tangent> found_;  // a band being gathered (scratch, reused)
     std::vector<uint8_t> sectors_;
     std::unordered_map<uint64_t, int8_t> segment_ok_;  // segments to the goal
@@ -226,8 +252,9 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     if (!view.band) {
         view.own = std::make_unique<TangentBand>();
         found_.clear(), sectors_.clear();
-        gather(v, sigma, b, found_, sectors_);
+        auto onward = gather(v, sigma, b, found_, sectors_);
         view.own->seal(found_, sectors_);
+        view.own->onward = onward;
         if (shared) view.band = memo.keep(v, sigma, b, view.own);
         if (!view.band) view.band = view.own.get();
         if (view.band != view.own.get()) view.own.reset();
@@ -261,18 +288,33 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     return bands_cache_.emplace(key, std::move(view)).first->second;
 }
 
-// The tangents of band b from circle v wrapped sigma, in the order of the grid walk.
-void Search::gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std::vector<uint8_t>& sectors) {
+// The tangents of band b from circle v wrapped sigma, in the order of the grid walk, less those
+// the circle's reach proves blocked (worked out as far as the band's tangents can run).
+std::bitset<Reach::kSectors> Search::gather(int32_t v, int sigma, int b, std::vector<Tangent>& out,
+                                            std::vector<uint8_t>& sectors) {
     const Grid& g = m_.node_grid();
     V2 c = centre(v);
     int i0 = g.cx(c.x), j0 = g.cy(c.y);
     int lo = b == 0 ? 0 : (kFirstBand << (b - 1)), hi = b == 0 ? kFirstBand : (kFirstBand << b);
     hi = std::min(hi, rings_ + 1);
+    // A node of a ring below hi is within (hi + 1) sqrt(2) cells of c, and a tangent is never
+    // longer than the distance between the centres.
+    // The reach pays where a band holds many circles (most of whose tangents are then blocked);
+    // a band of a few dozen is cheaper to gather whole (StaticMap::kReachFrom).
+    const Reach* R = nullptr;
+    if (v < n_ && within_rings(g, i0, j0, hi) - within_rings(g, i0, j0, lo) >= m_.reach_from()) {
+        Reach& here = reach_[2 * static_cast<uint64_t>(v) + (sigma > 0)];
+        m_.reach(v, sigma, (hi + 1) * 1.4142136 * g.cell, here, scratch_);
+        R = &here;
+    }
     // A cell whose every point is seen from c outside the cone of departure directions (widened
     // by what the radii can turn a tangent) holds no candidate: skip it whole.
     const bool coned = v < n_ && !nodes_[v].full;
     const double turn = coned ? nodes_[v].turn : 0.0;
     const V2 from = coned ? static_cast<double>(sigma) * nodes_[v].ein : V2{1, 0};
+    const double reach_slack = 1e-9 * (R ? R->longest : 0.0) + m_.tol();
+    static_assert(Reach::kSectors % TangentBand::kSectors == 0, "a band's sector is whole reach sectors");
+    constexpr int kFine = Reach::kSectors / TangentBand::kSectors;
     // The cone widened for ring r, as its two edge directions: set once per ring from the
     // nearest a cell centre of the ring can be (so the widening holds for all its cells).
     bool cone_on = false, cone_wide = false;
@@ -303,8 +345,27 @@ void Search::gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std:
             return cross(cone_hi, mid) > 0 && cross(mid, cone_lo) > 0;
         return cross(cone_lo, mid) < 0 || cross(mid, cone_hi) < 0;
     };
+    // A cell whose every tangent would be longer than the reach in its direction holds nothing
+    // free: its nodes are within h of its centre (distance dist from c), so their tangents leave
+    // within `widen` of the centre's direction and are at least dist - h - radii long.
+    auto beyond = [&](int i, int j) {
+        if (!R) return false;
+        V2 mid{g.x0 + (i + 0.5) * g.cell - c.x, g.y0 + (j + 0.5) * g.cell - c.y};
+        double dist = norm(mid), h = 0.7072 * g.cell, radii = rho(v) + m_.max_rho();
+        double near = dist - h - radii;
+        if (!(near > 0)) return false;
+        double widen = std::asin(h / dist) + std::asin(radii / (dist - h)) + kAngleTol;
+        if (!(widen < 0.5 * M_PI)) return false;
+        constexpr int K = Reach::kSectors;
+        constexpr double w = kTwoPi / K;
+        double a = std::atan2(mid.y, mid.x) + M_PI;
+        int s0 = static_cast<int>(std::floor((a - widen) / w)), s1 = static_cast<int>(std::floor((a + widen) / w));
+        for (int s = s0; s <= s1; ++s)
+            if (R->d[(s % K + K) % K] + reach_slack >= near) return false;
+        return true;
+    };
     auto take = [&](int i, int j) {
-        if (outside_cone(i, j)) return;
+        if (outside_cone(i, j) || beyond(i, j)) return;
         for (const int32_t* w = g.begin(i, j); w != g.end(i, j); ++w) {
             if (*w == v) continue;
             const Node& nd = nodes_[*w];
@@ -327,31 +388,67 @@ void Search::gather(int32_t v, int sigma, int b, std::vector<Tangent>& out, std:
                 }
                 Cand k;
                 if (!tangent_to(v, sigma, *w, sw, k)) continue;
+                int fine = Reach::Sector::of(k.d);
+                if (R && k.len > R->d[fine] + reach_slack) continue;
                 out.push_back({k.to, k.sigma, k.arr, k.len});
-                sectors.push_back(static_cast<uint8_t>(TangentBand::sector_of(k.d)));
+                sectors.push_back(static_cast<uint8_t>(fine / kFine));
             }
         }
     };
     for (int r = lo; r < hi; ++r) {
         tick();
+        // A node of ring r is at least r - 1 cells from c.
+        if (R && r >= 1 && (r - 1) * g.cell - rho(v) - m_.max_rho() > R->longest + reach_slack) break;
         set_ring(r);
         g.for_ring(i0, j0, r, take);
     }
+    std::bitset<Reach::kSectors> onward;
+    if (!R) return onward.set();
+    if (b + 1 >= bands_) return onward;
+    double next = band_min(v, b + 1);
+    for (int s = 0; s < Reach::kSectors; ++s) onward[s] = R->d[s] + reach_slack >= next;
+    return onward;
 }
 
-double Search::band_bound(const Label& L, int b) const {
-    const Grid& g = m_.node_grid();
-    int ring = kFirstBand << (b - 1);
+// A lower bound of f over band b's tangents of label L's circle: each is at least lmin long and
+// leaves within the corner's cone and through a sector of `onward`, so its end is at least as far
+// from the goal as the nearest point at distance lmin from the centre in those directions, less
+// the circle's radius.
+double Search::band_bound(const Label& L, int b, const std::bitset<Reach::kSectors>& onward) const {
     double rb = rho(L.node);
-    double lmin = std::max(0.0, (ring - 1) * g.cell - rb - m_.max_rho());
-    V2 c = centre(L.node);
+    double lmin = band_min(L.node, b);
+    V2 c = centre(L.node), e = goal_ - c;
+    double dist = norm(e);
     double to_goal;
     if (L.node >= n_ || nodes_[L.node].full) {
-        to_goal = std::fabs(norm(goal_ - c) - lmin);
+        to_goal = std::fabs(dist - lmin);
     } else {
         const Node& nd = nodes_[L.node];
         Arc reach{c, lmin, static_cast<double>(L.sigma) * nd.ein, nd.turn, 1};
         to_goal = reach.distance(goal_);
+    }
+    if (!onward.all()) {
+        // The open sectors nearest the goal's direction u, one each way round, are the nearest.
+        constexpr int K = Reach::kSectors;
+        V2 u = dist > 0 ? (1.0 / dist) * e : V2{1, 0};
+        const V2* edge = Reach::Sector::edges();
+        const int su = Reach::Sector::of(u);
+        double nearest = std::fabs(dist - lmin);
+        if (!onward[su]) {
+            double cosd = -1;
+            for (int j = 1; j < K; ++j)
+                if (onward[(su + j) % K]) {
+                    cosd = std::max(cosd, dot(edge[(su + j) % K], u));
+                    break;
+                }
+            for (int j = 1; j < K; ++j)
+                if (onward[(su - j + K) % K]) {
+                    cosd = std::max(cosd, dot(edge[(su - j + K) % K + 1], u));
+                    break;
+                }
+            nearest = std::sqrt(std::max(0.0, dist * dist + lmin * lmin - 2 * dist * lmin * cosd));
+        }
+        to_goal = std::max(to_goal, nearest - 1e-9 * (1 + lmin + dist));
     }
     return L.g + lmin + std::max(0.0, to_goal - rb);
 }
@@ -360,10 +457,10 @@ double Search::band_bound(const Label& L, int b) const {
 // cursor back for the next one: the heap holds one entry per cursor, not one per candidate.
 void Search::offer(int32_t id, int b, int32_t pos) {
     BandView& view = band(labels_[id].node, labels_[id].sigma, b);
-    if (pos == 0 && b + 1 < bands_) {
+    if (pos == 0 && b + 1 < bands_ && view.band->onward.any()) {
         // The next band waits behind its own bound, whatever this band's cursor does.
         const Label& L = labels_[id];
-        heap_.push({std::max(band_bound(L, b + 1), L.g), L.g, id, b + 1, -1});
+        heap_.push({std::max(band_bound(L, b + 1, view.band->onward), L.g), L.g, id, b + 1, -1});
     }
     if (pos < view.size()) {
         int32_t k = view.at(pos).second;

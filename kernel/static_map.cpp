@@ -86,9 +86,9 @@ bool Deadline::expired() {
 
 StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
                      const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
-                     const double workspace[4], Deadline& deadline, int64_t memo_bytes)
+                     const double workspace[4], Deadline& deadline, int64_t memo_bytes, int32_t reach_from)
     : vertices_(vertices), offsets_(offsets), discs_(discs), safety_(safety), tol_(tol),
-      point_mode_(safety <= tol), has_workspace_(has_workspace) {
+      point_mode_(safety <= tol), has_workspace_(has_workspace), reach_from_(reach_from < 0 ? kReachFrom : reach_from) {
     for (int k = 0; k < 4; ++k) ws_[k] = has_workspace ? workspace[k] : 0.0;
     const double s = point_mode_ ? 0.0 : safety_;
     size_t n_poly = offsets_.empty() ? 0 : offsets_.size() - 1;
@@ -127,6 +127,14 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
     }
     for (const Disc& d : discs_) shape_boxes.push_back({d.c.x - d.r, d.c.y - d.r, d.c.x + d.r, d.c.y + d.r});
     shape_grid_ = build_grid(shape_boxes, all, 1e-9, deadline);
+    for (size_t p = 0; p < n_poly; ++p) {
+        const Box& b = shape_boxes[p];
+        V2 mid{0.5 * (b.x0 + b.x1), 0.5 * (b.y0 + b.y1)};
+        double r = 0;
+        for (int32_t k = offsets_[p]; k < offsets_[p + 1]; ++k) r = std::max(r, norm(vertices_[k] - mid));
+        bounding_.push_back({mid, r * (1 + 1e-12)});
+    }
+    bounding_.insert(bounding_.end(), discs_.begin(), discs_.end());
 
     // Nodes: convex corners (radius s) and circle obstacles (radius r + s), unless buried inside
     // another obstacle or wholly outside the workspace.
@@ -136,12 +144,14 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
                                   c.y - r > ws_[3] + tol_);
     };
     std::vector<Box> node_boxes;
+    convex_.assign(n_poly, 1);
     for (size_t p = 0; p < n_poly; ++p) {
         int32_t a = offsets_[p], b = offsets_[p + 1], m = b - a;
         for (int32_t k = 0; k < m; ++k) {
             V2 prev = vertices_[a + (k + m - 1) % m], v = vertices_[a + k], next = vertices_[a + (k + 1) % m];
             V2 ein = unit(v - prev), eout = unit(next - v);
             double c = cross(ein, eout);
+            if (c < -1e-12) convex_[p] = 0;
             if (!(c > 1e-12)) continue;  // reflex or straight: never a bend
             if (outside(v, s) || buried(v, static_cast<int32_t>(p))) continue;
             nodes_.push_back({v, s, ein, eout, std::atan2(c, dot(ein, eout)), false});
@@ -175,6 +185,17 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
         nb = {std::min(nb.x0, nd.c.x), std::min(nb.y0, nd.c.y), std::max(nb.x1, nd.c.x), std::max(nb.y1, nd.c.y)};
     }
     node_grid_ = build_grid(node_boxes, nb, 1e-9, deadline);
+    // Every tangent a search takes runs between two node circles and ends in the workspace.
+    {
+        double grow = max_rho_ + tol_ + 1e-9 * (1 + std::max(nb.x1 - nb.x0, nb.y1 - nb.y0));
+        reach_box_ = {nb.x0 - grow, nb.y0 - grow, nb.x1 + grow, nb.y1 + grow};
+        if (nodes_.empty()) reach_box_ = nb;
+        if (has_workspace_) {
+            double slack = 2 * tol_ + 1e-9 * (1 + std::max(ws_[2] - ws_[0], ws_[3] - ws_[1]));
+            reach_box_ = {std::max(reach_box_.x0, ws_[0] - slack), std::max(reach_box_.y0, ws_[1] - slack),
+                          std::min(reach_box_.x1, ws_[2] + slack), std::min(reach_box_.y1, ws_[3] + slack)};
+        }
+    }
     // By default the memo may hold 64 times the map itself, at least 1 MiB and at most 32 MiB: a
     // first query on a 1,000-obstacle map (0.6 MB) gathers some 130,000 tangents, 4 MB, and 16
     // times the map filled within a few queries (later ones then 20 % slower than with room).
@@ -350,6 +371,178 @@ bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
                 }
             }
     return true;
+}
+
+// How far a tangent leaving node v's circle (centre c, radius rho) wrapped sigma can run free.
+//
+// Such a tangent, leaving in direction u, lies on the ray that starts at the circle's point
+// c - k left(u) (k = sigma rho) and runs along u: on the line cross(u, x - c) = -k, at distance
+// dot(u, x - c) along it. Two things bound it, for every u in a sector at once:
+// - the map: it ends on a node circle in the workspace, so within `reach_box_`, which a ray
+//   leaves after a distance the sector's extreme directions bound;
+// - an obstacle that every ray of the sector passes through: a tangent longer than the farthest
+//   such passage is blocked. block_rays() says when that holds for a sector from the two rays
+//   along its edges alone.
+// Such an obstacle crosses both edge rays, so the obstacles looked at are those in the cells of
+// the shape grid each edge ray crosses, walked outwards until both its sectors are bounded nearer
+// than the walk (or `within`: a later call walks on from there). A point robot's map keeps the
+// map's bound alone (its blocking is by interiors, to the tolerance).
+void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& scratch) const {
+    constexpr int K = Reach::kSectors;
+    const Node& nd = nodes_[v];
+    const V2 c = nd.c;
+    const double rho = nd.rho, k = sigma * rho;
+    const V2* e = Reach::Sector::edges();
+    if (out.walked < 0) {
+        const Box& B = reach_box_;
+        for (int s = 0; s < K; ++s) {
+            // A ray starts within rho of c; along u it is past x = B.x1 once t u.x > B.x1 - c.x + rho,
+            // and u.x is at least the smaller of its values at the sector's edges when both are positive.
+            V2 a = e[s], b = e[s + 1];
+            double t = std::numeric_limits<double>::infinity();
+            double lo = std::min(a.x, b.x), hi = std::max(a.x, b.x);
+            if (lo > 0) t = std::min(t, (B.x1 - c.x + rho) / lo);
+            if (hi < 0) t = std::min(t, (c.x + rho - B.x0) / -hi);
+            lo = std::min(a.y, b.y), hi = std::max(a.y, b.y);
+            if (lo > 0) t = std::min(t, (B.y1 - c.y + rho) / lo);
+            if (hi < 0) t = std::min(t, (c.y + rho - B.y0) / -hi);
+            out.d[s] = t;
+        }
+        out.longest = *std::max_element(out.d, out.d + K);
+        out.walked = point_mode_ || shape_grid_.items.empty() ? std::numeric_limits<double>::infinity() : 0.0;
+    }
+    if (!(within > out.walked)) return;
+    scratch.begin(feature_count() + offsets_.size());
+    const Grid& g = shape_grid_;
+    const double inf = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < K; ++j) {
+        // Edge ray j bounds sectors j - 1 and j; its cells from the start, a cell's shapes
+        // looked at unless an earlier call walked past its entry.
+        const V2 u = e[j], a = c - k * left(u);
+        int i = g.cx(a.x), jj = g.cy(a.y);
+        int si = u.x > 0 ? 1 : (u.x < 0 ? -1 : 0), sj = u.y > 0 ? 1 : (u.y < 0 ? -1 : 0);
+        double tdx = si ? g.cell / std::fabs(u.x) : inf, tdy = sj ? g.cell / std::fabs(u.y) : inf;
+        double tx = si ? (g.x0 + (i + (si > 0)) * g.cell - a.x) / u.x : inf;
+        double ty = sj ? (g.y0 + (jj + (sj > 0)) * g.cell - a.y) / u.y : inf;
+        double entry = 0;
+        double& d0 = out.d[(j + K - 1) % K];
+        double& d1 = out.d[j];
+        for (int guard = g.nx + g.ny + 4; guard > 0; --guard) {
+            // A shape the ray meets past `entry` reaches at least entry - rho from c.
+            if (entry > within || entry - rho > std::max(d0, d1)) break;
+            if (entry >= out.walked)
+                for (const int32_t* q = g.begin(i, jj); q != g.end(i, jj); ++q) {
+                    if (scratch.seen[*q] == scratch.stamp) continue;
+                    scratch.seen[*q] = scratch.stamp;
+                    block_rays(*q, c, k, out);
+                }
+            if (tx < ty) {
+                entry = tx, i += si, tx += tdx;
+            } else {
+                entry = ty, jj += sj, ty += tdy;
+            }
+            if (i < 0 || jj < 0 || i >= g.nx || jj >= g.ny) break;
+        }
+    }
+    out.walked = within;
+    out.longest = *std::max_element(out.d, out.d + K);
+}
+
+// The sectors whose every ray (the tangents' rays of reach(): the line cross(u, x - c) = -k,
+// ahead of dot(u, x - c) = 0) passes through shape q, found as an interval of directions.
+//
+// A point A ahead of c is on the ray of direction u(A) = cos t a + sin t left(a), a = A / |A|,
+// sin t = k / |A|; its signed offset from the ray's line, cross(u, A) + k, falls as u turns
+// counter-clockwise while A stays ahead. So for a convex set wholly ahead, the rays between
+// the extreme u of its points pass through its interior, at most as far along as its farthest
+// point:
+// - a disc grown by the clearance (forbidden within r + need of its centre Q): its extreme rays
+//   are those at offset -+(r + need) from Q (less the tolerance);
+// - a convex polygon: the extreme u of its vertices (the rays in between have vertices strictly
+//   on both sides);
+// - any other polygon: each of its edges, a segment.
+// `far` bounds how far along the passage is; a sector is blocked when its two edge directions
+// lie strictly inside the interval. Shapes of many vertices are left out (a looser bound only).
+void StaticMap::block_rays(int32_t q, V2 c, double k, Reach& out) const {
+    constexpr int K = Reach::kSectors;
+    constexpr int32_t kMaxVertices = 64;
+    constexpr double w = kTwoPi / K, margin = 1e-10;
+    const int32_t n_poly = static_cast<int32_t>(offsets_.empty() ? 0 : offsets_.size() - 1);
+    // The ray through A at signed offset `off` from it (cross(u, A) + k = off), ahead; false
+    // when there is none.
+    auto ray_at = [k](V2 A, double off, V2& u) {
+        double L = norm(A), st = (k - off) / L;
+        if (!(L > 0) || !(std::fabs(st) < 1)) return false;
+        double ct = std::sqrt(1 - st * st);
+        V2 a{A.x / L, A.y / L};
+        u = ct * a + st * left(a);
+        return true;
+    };
+    // Blocks the sectors strictly inside the turn from lo counter-clockwise to hi (< half a turn).
+    auto block = [&](V2 lo, V2 hi, double far) {
+        double span = std::atan2(cross(lo, hi), dot(lo, hi));
+        if (!(span > 2 * margin)) return;
+        double from = std::atan2(lo.y, lo.x) + M_PI + margin, to = from + span - 2 * margin;
+        int s0 = static_cast<int>(std::ceil(from / w)), s1 = static_cast<int>(std::floor(to / w)) - 1;
+        for (int s = s0; s <= s1; ++s) {
+            double& d = out.d[s % K];
+            d = std::min(d, far);
+        }
+    };
+    // The directions whose rays pass within R of the shape's bounding circle (centre M) span
+    // asin((k + R) / L) - asin((k - R) / L), L = |M - c|: at most 2 R / (L cos) with cos the
+    // cosine at the larger |sine|. A shape too small to cover one sector from here blocks none.
+    {
+        const Disc& b = bounding_[q];
+        V2 Q = b.c - c;
+        double L2 = dot(Q, Q), R = b.r + need();
+        double big = std::fabs(k) + R;
+        if (big * big < L2) {
+            double cos2 = 1 - big * big / L2;  // the squared cosine at the larger |sine|
+            if (4 * R * R < w * w * L2 * cos2) return;
+        }
+    }
+    if (q >= n_poly) {
+        const Disc& d = discs_[q - n_poly];
+        double R = d.r + need() - tol_;
+        V2 Q = d.c - c, lo, hi;
+        if (!(R > 0) || !ray_at(Q, R, lo) || !ray_at(Q, -R, hi)) return;
+        block(lo, hi, norm(Q));
+        return;
+    }
+    const int32_t a = offsets_[q], n = offsets_[q + 1] - a;
+    if (n > kMaxVertices) return;
+    const double m = tol_;
+    V2 u[kMaxVertices], A[kMaxVertices];
+    double far = 0;
+    for (int32_t i = 0; i < n; ++i) {
+        A[i] = vertices_[a + i] - c;
+        if (!ray_at(A[i], 0.0, u[i])) return;  // c on or near a vertex: its own obstacle
+        far = std::max(far, norm(A[i]));
+    }
+    // Is every point in the turn from lo to hi ahead for every ray between them?
+    auto ahead = [&](V2 lo, V2 hi, int32_t i0, int32_t i1) {
+        for (int32_t i = i0; i < i1; ++i)
+            if (!(dot(lo, A[i % n]) > m) || !(dot(hi, A[i % n]) > m)) return false;
+        return cross(lo, hi) > 0;
+    };
+    if (convex_[q]) {
+        int32_t lo = 0, hi = 0;
+        for (int32_t i = 1; i < n; ++i) {
+            if (cross(u[lo], u[i]) < 0) lo = i;
+            if (cross(u[hi], u[i]) > 0) hi = i;
+        }
+        for (int32_t i = 0; i < n; ++i)  // the scan is an order only within half a turn
+            if (cross(u[lo], u[i]) < 0 || cross(u[i], u[hi]) < 0) return;
+        if (ahead(u[lo], u[hi], 0, n)) block(u[lo], u[hi], far);
+        return;
+    }
+    for (int32_t i = 0; i < n; ++i) {
+        int32_t j = i + 1 < n ? i + 1 : 0;
+        V2 lo = u[i], hi = u[j];
+        if (cross(lo, hi) < 0) std::swap(lo, hi);
+        if (ahead(lo, hi, i, i + 2)) block(lo, hi, std::max(norm(A[i]), norm(A[j])));
+    }
 }
 
 double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {

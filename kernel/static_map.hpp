@@ -133,10 +133,13 @@ class StaticMap {
     // polygons: vertices (counter-clockwise, not closed) concatenated, polygon p owning
     // [offsets[p], offsets[p + 1]); discs: centre and radius; workspace: min_x, min_y, max_x,
     // max_y, or none; memo_bytes: the budget of the searches' memo (negative: the default, see
-    // the constructor). Throws Expired when `deadline` passes.
+    // the constructor); reach_from: how many circles a band of the node grid must hold for the
+    // search to prune it by reach (negative: kReachFrom; 0: always). Throws Expired when
+    // `deadline` passes.
     StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>& offsets,
               const std::vector<Disc>& discs, double safety, double tol, bool has_workspace,
-              const double workspace[4], Deadline& deadline, int64_t memo_bytes = -1);
+              const double workspace[4], Deadline& deadline, int64_t memo_bytes = -1,
+              int32_t reach_from = -1);
 
     // Is segment a b free? `thr` is the clearance it must keep (the map's `need()` for ordinary
     // segments; less for one that leaves a start touching an obstacle).
@@ -150,12 +153,21 @@ class StaticMap {
     bool point_free(V2 p, Scratch& scratch) const;
     // Distance from p to the nearest obstacle, capped at `cap`.
     double clearance(V2 p, double cap, Scratch& scratch) const;
+    // How far a free tangent leaving node v's circle wrapped sigma can run, by direction (see
+    // Reach in tangent_memo.hpp; static_map.cpp says how it is bounded). Tightens `out` (fresh,
+    // or from an earlier call for the same circle) with the obstacles up to about `within` from
+    // the circle: the bounds hold everywhere, farther obstacles would only lower them beyond.
+    void reach(int32_t v, int sigma, double within, Reach& out, Scratch& scratch) const;
     bool in_workspace(V2 p) const {  // inline: the search asks it of every candidate
         return !has_workspace_ ||
                (p.x >= ws_[0] - tol_ && p.x <= ws_[2] + tol_ && p.y >= ws_[1] - tol_ && p.y <= ws_[3] + tol_);
     }
 
     double need() const { return point_mode_ ? 0.0 : safety_ - tol_; }
+    // A band holding this many circles (or more) is pruned by reach (see shortest_path.cpp): below
+    // it, gathering the band whole is cheaper than bounding it.
+    static constexpr int32_t kReachFrom = 64;
+    int32_t reach_from() const { return reach_from_; }
     bool point_mode() const { return point_mode_; }
     double safety() const { return safety_; }
     double tol() const { return tol_; }
@@ -178,10 +190,14 @@ class StaticMap {
         auto grid = [](const Grid& g) { return (g.start.capacity() + g.items.capacity()) * sizeof(int32_t); };
         return sizeof(*this) + vertices_.capacity() * sizeof(V2) + offsets_.capacity() * sizeof(int32_t) +
                edges_.capacity() * sizeof(Edge) + discs_.capacity() * sizeof(Disc) +
-               nodes_.capacity() * sizeof(Node) + grid(grid_) + grid(node_grid_) + grid(shape_grid_);
+               nodes_.capacity() * sizeof(Node) + convex_.capacity() + bounding_.capacity() * sizeof(Disc) +
+               grid(grid_) + grid(node_grid_) + grid(shape_grid_);
     }
     bool feature_blocks(int32_t f, V2 a, V2 b, double thr, Scratch& scratch) const;
     bool polygon_interior_hit(int32_t p, V2 a, V2 b) const;
+    // Lowers out.d[s] to `far` for each sector s of rays every one of which passes through shape
+    // q (a polygon id, or a disc id offset by the polygon count) within `far` (reach()).
+    void block_rays(int32_t q, V2 c, double k, Reach& out) const;
     bool strictly_inside_polygon(int32_t p, V2 q) const;
     // Is p strictly inside some obstacle (shape `except` aside: polygons, then discs)?
     bool inside_shape(V2 p, int32_t except) const;
@@ -191,12 +207,16 @@ class StaticMap {
     std::vector<Edge> edges_;
     std::vector<Disc> discs_;
     std::vector<Node> nodes_;
+    std::vector<uint8_t> convex_;  // by polygon: every corner convex (or straight)
+    std::vector<Disc> bounding_;   // by shape (polygons, then discs): a circle round it
+    Box reach_box_;                // holds every tangent: the node circles, within the workspace
     Grid grid_;       // features: edge ids, then disc ids offset by edges_.size()
     Grid node_grid_;  // node ids by centre
     Grid shape_grid_; // polygon ids, then disc ids offset by the polygon count, by their bounds
     double safety_, tol_, max_rho_ = 0;
     bool point_mode_;
     bool has_workspace_;
+    int32_t reach_from_;
     double ws_[4];
     mutable TangentMemo memo_;
 };

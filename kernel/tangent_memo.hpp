@@ -1,7 +1,8 @@
 // What the shortest-path search works out about a map alone, kept for the map's later queries.
 //
 // A search expanding a circle gathers, band by band of the node grid, the tangent segments that
-// leave it towards other circles (shortest_path.cpp), and tests some of them for obstacles. Both
+// leave it towards other circles (less those its reach proves blocked: StaticMap::reach), and
+// tests some of them for obstacles (shortest_path.cpp). Both
 // depend on the map only (the circles, the obstacles, the workspace), never on the start or the
 // goal, so they are worth keeping: a robot asks one map many times, a fleet asks it once per robot
 // and per attempt. A band is computed by the first query that needs it and then shared; so is
@@ -21,6 +22,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <bitset>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -28,6 +30,40 @@
 #include "geometry.hpp"
 
 namespace detour {
+
+// The full turn cut into K equal sectors of directions: sector s holds the directions at angles
+// [-pi + s w, -pi + (s + 1) w], w = 2 pi / K.
+template <int K>
+struct Sectors {
+    static constexpr int kCount = K;
+    // The unit directions at the sectors' edges, K + 1 of them (the last is the first).
+    static const V2* edges() {
+        static const auto e = [] {
+            std::array<V2, K + 1> out{};
+            for (int s = 0; s <= K; ++s) {
+                double a = -M_PI + s * (kTwoPi / K);
+                out[s] = {std::cos(a), std::sin(a)};
+            }
+            return out;
+        }();
+        return e.data();
+    }
+    static int of(V2 d) {
+        int s = static_cast<int>((std::atan2(d.y, d.x) + M_PI) * (K / kTwoPi));
+        return std::clamp(s, 0, K - 1);
+    }
+};
+
+// How far a free tangent can run from one node circle wrapped one way, by the direction it
+// leaves in: a tangent leaving in sector s longer than `d[s]` is blocked (or would end outside
+// the map). Upper bounds only, worked out by StaticMap::reach.
+struct Reach {
+    using Sector = Sectors<512>;
+    static constexpr int kSectors = Sector::kCount;
+    double d[kSectors];
+    double longest = 0;  // the largest d[s]
+    double walked = -1;  // how far out the obstacles are looked at (-1: not yet)
+};
 
 // A tangent segment from a node circle to node `to`, wrapped `sigma`, reaching it at `arr` after
 // `len`. (Its direction and departure point are worked out again when a search takes it: few are.)
@@ -45,27 +81,18 @@ enum : uint8_t { kSegmentUnknown = 0, kSegmentFree = 1, kSegmentBlocked = 2 };
 // holds directions at angles [-pi + s w, -pi + (s + 1) w], w = 2 pi / kSectors): a query bounds a
 // sector's lengths to its goal before it looks at any of them.
 struct TangentBand {
-    static constexpr int kSectors = 16;
+    using Sector = Sectors<16>;
+    static constexpr int kSectors = Sector::kCount;
     std::vector<Tangent> tangents;      // by sector, in the grid walk's order within each
     int32_t sector_start[kSectors + 1];  // sector s: [sector_start[s], sector_start[s + 1])
     std::unique_ptr<std::atomic<uint8_t>[]> state;
+    // The directions (sectors of a Reach) in which a free tangent of the circle may be long
+    // enough for the next band, by the reach this band was gathered with: the next band is
+    // looked for only through them (none: never).
+    std::bitset<Reach::kSectors> onward = std::bitset<Reach::kSectors>().set();
 
-    // The unit directions at the sectors' edges, kSectors + 1 of them (the last is the first).
-    static const V2* sector_edges() {
-        static const auto edges = [] {
-            std::array<V2, kSectors + 1> e{};
-            for (int s = 0; s <= kSectors; ++s) {
-                double a = -M_PI + s * (kTwoPi / kSectors);
-                e[s] = {std::cos(a), std::sin(a)};
-            }
-            return e;
-        }();
-        return edges.data();
-    }
-    static int sector_of(V2 d) {
-        int s = static_cast<int>((std::atan2(d.y, d.x) + M_PI) * (kSectors / kTwoPi));
-        return std::clamp(s, 0, kSectors - 1);
-    }
+    static const V2* sector_edges() { return Sector::edges(); }
+    static int sector_of(V2 d) { return Sector::of(d); }
     // Takes the tangents found (each with the sector of its direction) and groups them.
     void seal(const std::vector<Tangent>& found, const std::vector<uint8_t>& sector) {
         int32_t count[kSectors] = {};

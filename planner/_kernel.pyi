@@ -29,10 +29,13 @@ class StaticMap:
         workspace: object | None,
         seconds: float,
         memo_bytes: int = -1,
+        reach_from: int = -1,
     ) -> StaticMap:
         """
         Prepare polygons (CCW vertices, concatenated; offsets) and discs (x, y, r). memo_bytes: what
-        the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB).
+        the searches' memo may hold (negative: 64 times the map, 1 to 32 MiB); reach_from: how many
+        circles a band of the node grid must hold for the search to prune it by reach (negative: the
+        default; 0: always).
         """
 
     @property
@@ -66,6 +69,12 @@ class StaticMap:
 
     def segments_free(self, a: Points, b: Points, thr: float) -> NDArray[numpy.uint8]:
         """Is each segment a[k] b[k] free, keeping clearance thr?"""
+
+    def reach(self, v: int, sigma: int) -> F64:
+        """
+        Node v's reach wrapped sigma (1: counter-clockwise): for each of the equal sectors of
+        directions from angle -pi, a length no free tangent leaving the circle in that sector exceeds.
+        """
 
     def points_free(self, p: Points) -> NDArray[numpy.uint8]:
         """Is each point outside every forbidden region and inside the workspace?"""

@@ -394,6 +394,7 @@ def prepare(
     workspace: Workspace | None = None,
     budget: Budget | None = None,
     memo_bytes: int | None = None,
+    reach_from: int | None = None,
 ) -> StaticMap:
     """Prepare the static obstacles for many shortest-path queries.
 
@@ -415,6 +416,11 @@ def prepare(
         circles and which of them are free: the map's alone, never a query's): ``None`` for 64
         times the map itself, between 1 and 32 MiB; 0 keeps nothing. Counted in
         :attr:`StaticMap.nbytes` at that most; a query's result never depends on it.
+    reach_from:
+        How many circles a band of the search's node grid must hold before the search bounds, by
+        direction, how far a free tangent can run from a circle and drops those that cannot be
+        free (docs/visibility.md): ``None`` for the kernel's default, 0 for every band. A tuning
+        knob only: a query's result never depends on it.
 
     Raises
     ------
@@ -461,6 +467,7 @@ def prepare(
             ws,
             seconds_left(budget),
             -1 if memo_bytes is None else max(0, int(memo_bytes)),
+            -1 if reach_from is None else max(0, int(reach_from)),
         )
     except _kernel.KernelTimeout:
         raise timed_out(budget) from None
