@@ -412,8 +412,8 @@ void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& 
         out.walked = point_mode_ || shape_grid_.items.empty() ? std::numeric_limits<double>::infinity() : 0.0;
     }
     if (!(within > out.walked)) return;
-    scratch.begin(feature_count() + offsets_.size());
     const Grid& g = shape_grid_;
+    scratch.begin(feature_count() + offsets_.size(), static_cast<size_t>(g.nx) * g.ny);
     const double inf = std::numeric_limits<double>::infinity();
     for (int j = 0; j < K; ++j) {
         // Edge ray j bounds sectors j - 1 and j; its cells from the start, a cell's shapes
@@ -430,12 +430,15 @@ void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& 
         for (int guard = g.nx + g.ny + 4; guard > 0; --guard) {
             // A shape the ray meets past `entry` reaches at least entry - rho from c.
             if (entry > within || entry - rho > std::max(d0, d1)) break;
-            if (entry >= out.walked)
+            uint32_t& cell = scratch.seen_cell[static_cast<size_t>(jj) * g.nx + i];
+            if (entry >= out.walked && cell != scratch.stamp) {
+                cell = scratch.stamp;
                 for (const int32_t* q = g.begin(i, jj); q != g.end(i, jj); ++q) {
                     if (scratch.seen[*q] == scratch.stamp) continue;
                     scratch.seen[*q] = scratch.stamp;
                     block_rays(*q, c, k, out);
                 }
+            }
             if (tx < ty) {
                 entry = tx, i += si, tx += tdx;
             } else {
@@ -500,6 +503,15 @@ void StaticMap::block_rays(int32_t q, V2 c, double k, Reach& out) const {
         if (big * big < L2) {
             double cos2 = 1 - big * big / L2;  // the squared cosine at the larger |sine|
             if (4 * R * R < w * w * L2 * cos2) return;
+            // Its rays are within asin(big / L) <= big / L * pi / 2 of its direction, and it can
+            // only lower a sector to at least L - R: when every sector there is already that
+            // low (behind a nearer shape), it changes nothing.
+            double L = std::sqrt(L2), half = big / L * (0.5 * M_PI) + 1e-9;
+            double mid = std::atan2(Q.y, Q.x) + M_PI, floor_far = L - R;
+            int s0 = static_cast<int>(std::floor((mid - half) / w)), s1 = static_cast<int>(std::floor((mid + half) / w));
+            bool open = false;
+            for (int s = s0; s <= s1 && !open; ++s) open = out.d[(s % K + K) % K] > floor_far;
+            if (!open) return;
         }
     }
     if (q >= n_poly) {

@@ -116,13 +116,17 @@ struct Expired {};  // thrown inside the kernel when a Deadline expires; never c
 // Per-query scratch of the segment tests (dedupes features met in several cells).
 struct Scratch {
     std::vector<uint32_t> seen;
-    std::vector<int32_t> near;  // features near a polyline (polyline_free)
+    std::vector<uint32_t> seen_cell;  // cells of a grid (reach: many rays cross one cell)
+    std::vector<int32_t> near;        // features near a polyline (polyline_free)
     uint32_t stamp = 0;
     uint64_t checks = 0;
-    void begin(size_t n) {
+    // A new stamp for `n` items (and `cells` cells): none is marked seen.
+    void begin(size_t n, size_t cells = 0) {
         if (seen.size() < n) seen.assign(n, 0);
+        if (seen_cell.size() < cells) seen_cell.assign(cells, 0);
         if (++stamp == 0) {
             std::fill(seen.begin(), seen.end(), 0);
+            std::fill(seen_cell.begin(), seen_cell.end(), 0);
             stamp = 1;
         }
     }
