@@ -300,7 +300,7 @@ std::bitset<Reach::kSectors> Search::gather(int32_t v, int sigma, int b, std::ve
     // A node of a ring below hi is within (hi + 1) sqrt(2) cells of c, and a tangent is never
     // longer than the distance between the centres.
     // The reach pays where a band holds many circles (most of whose tangents are then blocked);
-    // a band of a few dozen is cheaper to gather whole (StaticMap::kReachFrom).
+    // a band of fewer is cheaper to gather whole (StaticMap::kReachFrom).
     const Reach* R = nullptr;
     if (v < n_ && within_rings(g, i0, j0, hi) - within_rings(g, i0, j0, lo) >= m_.reach_from()) {
         Reach& here = reach_[2 * static_cast<uint64_t>(v) + (sigma > 0)];

@@ -379,13 +379,14 @@ bool StaticMap::arc_free(const Arc& arc, Scratch& scratch) const {
 // c - k left(u) (k = sigma rho) and runs along u: on the line cross(u, x - c) = -k, at distance
 // dot(u, x - c) along it. Two things bound it, for every u in a sector at once:
 // - the map: it ends on a node circle in the workspace, so within `reach_box_`, which a ray
-//   leaves after a distance the sector's extreme directions bound;
+//   leaves after a distance the sector's extreme directions bound (and a corner's leave within
+//   its cone: none through the sectors outside);
 // - an obstacle that every ray of the sector passes through: a tangent longer than the farthest
 //   such passage is blocked. block_rays() says when that holds for a sector from the two rays
 //   along its edges alone.
 // Such an obstacle crosses both edge rays, so the obstacles looked at are those in the cells of
-// the shape grid each edge ray crosses, walked outwards until both its sectors are bounded nearer
-// than the walk (or `within`: a later call walks on from there). A point robot's map keeps the
+// the shape grid each edge ray of the cone crosses, walked outwards until both its sectors are
+// bounded nearer than the walk (or `within`: a later call walks on from there). A point robot's map keeps the
 // map's bound alone (its blocking is by interiors, to the tolerance).
 void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& scratch) const {
     constexpr int K = Reach::kSectors;
@@ -408,6 +409,21 @@ void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& 
             if (hi < 0) t = std::min(t, (c.y + rho - B.y0) / -hi);
             out.d[s] = t;
         }
+        // A corner's tangents leave within its cone (sigma times the turn from ein to eout): none
+        // leaves through a sector wholly outside it.
+        if (!nd.full) {
+            constexpr double w = kTwoPi / K, margin = 1e-6;
+            V2 from = static_cast<double>(sigma) * nd.ein;
+            double a0 = std::atan2(from.y, from.x) + M_PI;
+            int s0 = static_cast<int>(std::floor((a0 - margin) / w));
+            int s1 = static_cast<int>(std::floor((a0 + nd.turn + margin) / w));
+            if (s1 - s0 + 1 < K) {
+                bool in[K] = {};
+                for (int s2 = s0; s2 <= s1; ++s2) in[(s2 % K + K) % K] = true;
+                for (int s2 = 0; s2 < K; ++s2)
+                    if (!in[s2]) out.d[s2] = 0;
+            }
+        }
         out.longest = *std::max_element(out.d, out.d + K);
         out.walked = point_mode_ || shape_grid_.items.empty() ? std::numeric_limits<double>::infinity() : 0.0;
     }
@@ -427,6 +443,7 @@ void StaticMap::reach(int32_t v, int sigma, double within, Reach& out, Scratch& 
         double entry = 0;
         double& d0 = out.d[(j + K - 1) % K];
         double& d1 = out.d[j];
+        if (!(std::max(d0, d1) > 0)) continue;  // both sectors outside the corner's cone
         for (int guard = g.nx + g.ny + 4; guard > 0; --guard) {
             // A shape the ray meets past `entry` reaches at least entry - rho from c.
             if (entry > within || entry - rho > std::max(d0, d1)) break;

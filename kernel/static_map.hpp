@@ -170,7 +170,7 @@ class StaticMap {
     double need() const { return point_mode_ ? 0.0 : safety_ - tol_; }
     // A band holding this many circles (or more) is pruned by reach (see shortest_path.cpp): below
     // it, gathering the band whole is cheaper than bounding it.
-    static constexpr int32_t kReachFrom = 64;
+    static constexpr int32_t kReachFrom = 192;
     int32_t reach_from() const { return reach_from_; }
     bool point_mode() const { return point_mode_; }
     double safety() const { return safety_; }

@@ -56,7 +56,8 @@ struct Sectors {
 
 // How far a free tangent can run from one node circle wrapped one way, by the direction it
 // leaves in: a tangent leaving in sector s longer than `d[s]` is blocked (or would end outside
-// the map). Upper bounds only, worked out by StaticMap::reach.
+// the map; 0 where a corner's cone lets none leave). Upper bounds only, worked out by
+// StaticMap::reach.
 struct Reach {
     using Sector = Sectors<512>;
     static constexpr int kSectors = Sector::kCount;

@@ -78,13 +78,20 @@ def test_no_free_tangent_runs_farther_than_its_circles_reach(
 ) -> None:
     obstacles, robot, workspace = scene
     kernel = prepare(obstacles, robot, workspace=workspace).kernel
-    c, rho, *_ = kernel.nodes()
+    c, rho, ein, eout, _, full = kernel.nodes()
     rng = np.random.default_rng(seed)
     for v in rng.choice(len(c), size=min(len(c), 12), replace=False):
         for sigma in (1, -1):
             bound = kernel.reach(int(v), sigma)
             dep, arr, d, length = _tangents(c, rho, int(v), sigma)
-            free = kernel.segments_free(dep, arr, kernel.need).astype(bool)
+            # The tangents a path may take: a corner's leave within its cone (as the search's
+            # in_cone, to its angle tolerance).
+            u = sigma * d
+            in_cone = bool(full[v]) | (
+                (ein[v, 0] * u[:, 1] - ein[v, 1] * u[:, 0] >= -1e-9)
+                & (u[:, 0] * eout[v, 1] - u[:, 1] * eout[v, 0] >= -1e-9)
+            )
+            free = kernel.segments_free(dep, arr, kernel.need).astype(bool) & in_cone
             sector = np.floor((np.arctan2(d[:, 1], d[:, 0]) + math.pi) * len(bound) / (2 * math.pi))
             sector = np.clip(sector.astype(int), 0, len(bound) - 1)
             limit = bound[sector] * (1 + 1e-9) + 1e-9
