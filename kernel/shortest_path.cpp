@@ -31,6 +31,7 @@
 #include "shortest_path.hpp"
 
 #include <algorithm>
+#include <deque>
 #include <limits>
 #include <memory>
 #include <queue>
@@ -38,6 +39,7 @@
 #include <utility>
 
 #include "arcs.hpp"
+#include "flat_map.hpp"
 
 namespace detour {
 
@@ -132,11 +134,19 @@ struct Entry {
     bool operator<(const Entry& o) const { return f > o.f || (f == o.f && g < o.g); }
 };
 
+template <class T>
+std::vector<T> reserved(size_t n) {
+    std::vector<T> v;
+    v.reserve(n);
+    return v;
+}
+
 class Search {
   public:
     Search(const StaticMap& m, V2 start, V2 goal, Deadline& deadline)
         : m_(m), nodes_(m.nodes()), n_(static_cast<int32_t>(nodes_.size())), start_(start), goal_(goal),
-          deadline_(deadline) {
+          deadline_(deadline), heap_(std::less<Entry>(), reserved<Entry>(256)) {
+        labels_.reserve(256);
         const Grid& g = m.node_grid();
         rings_ = std::max(g.nx, g.ny) + 1;
         bands_ = 1;
@@ -217,13 +227,19 @@ class Search {
     int rings_, bands_;
     std::vector<Label> labels_;
     std::priority_queue<Entry> heap_;
-    std::unordered_map<uint64_t, BandView> bands_cache_;
+    FlatMap<int32_t> band_index_;  // (circle, wrap, band) -> 1 + its view in views_
+    std::deque<BandView> views_;
     std::unordered_map<uint64_t, Reach> reach_;  // by circle and wrap, as far as worked out
     std::vector<Tangent> found_;  // a band being gathered (scratch, reused)
     std::vector<uint8_t> sectors_;
-    std::unordered_map<uint64_t, int8_t> segment_ok_;  // segments to the goal
-    std::unordered_map<uint64_t, int32_t> closed_;         // edge -> settled label
-    std::unordered_map<uint64_t, std::vector<int32_t>> at_;  // (node, sigma) -> settled labels
+    FlatMap<int8_t> segment_ok_;  // segments to the goal: 1 free, 2 blocked
+    FlatMap<int32_t> closed_;     // edge -> 1 + settled label
+    // (node, sigma) -> the first labels settled there (dominated() looks at no more).
+    struct Settled {
+        int32_t n = 0;
+        int32_t id[8];
+    };
+    FlatMap<Settled> at_;
     uint64_t expansions_ = 0, pushes_ = 0;
 };
 
@@ -241,8 +257,7 @@ bool Search::tangent_to(int32_t v, int sigma, int32_t w, int sw, Cand& k) const 
 
 BandView& Search::band(int32_t v, int sigma, int b) {
     uint64_t key = (static_cast<uint64_t>(v) * 2 + (sigma > 0)) * 64 + static_cast<uint64_t>(b);
-    auto hit = bands_cache_.find(key);
-    if (hit != bands_cache_.end()) return hit->second;
+    if (int32_t* hit = band_index_.find(key)) return views_[*hit - 1];
     BandView view;
     TangentMemo& memo = m_.tangent_memo();
     // The start's band is the query's own; so would be a band beyond the memo's slots (a grid of
@@ -264,6 +279,7 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     // the centre over the sector's directions, less the circle's radius (less a rounding margin).
     view.goal = goal_;
     view.rest.reserve(view.band->tangents.size());
+    view.bound.reserve(TangentBand::kSectors);
     const Grid& g = m_.node_grid();
     double lmin = b == 0 ? 0.0 : std::max(0.0, ((kFirstBand << (b - 1)) - 1) * g.cell - rho(v) - m_.max_rho());
     // The nearest point of that arc is its point towards the goal when the sector holds the
@@ -285,7 +301,9 @@ BandView& Search::band(int32_t v, int sigma, int b) {
         view.bound.push_back({lmin + std::max(0.0, near - rho(v)) - margin, sec});
     }
     std::sort(view.bound.begin(), view.bound.end());
-    return bands_cache_.emplace(key, std::move(view)).first->second;
+    views_.push_back(std::move(view));
+    band_index_[key] = static_cast<int32_t>(views_.size());
+    return views_.back();
 }
 
 // The tangents of band b from circle v wrapped sigma, in the order of the grid walk, less those
@@ -477,7 +495,7 @@ void Search::push(int32_t id, const Cand& k, std::atomic<uint8_t>* segment) {
     const Label& L = labels_[id];
     double th = sweep(L, k.d);
     if (th < 0) return;
-    if (closed_.count(edge_key(L.node, L.sigma, k.to, k.sigma))) return;
+    if (closed_.contains(edge_key(L.node, L.sigma, k.to, k.sigma))) return;
     double g = L.g + rho(L.node) * th + k.len;
     V2 r = goal_ - k.arr;
     Label nl{k.to, k.sigma, k.d, k.arr, k.dep, g, th, id, segment};
@@ -529,12 +547,11 @@ bool Search::valid(const Label& L) {
         ok = state == kSegmentFree;
     } else {
         uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
-        auto hit = segment_ok_.find(key);
-        if (hit != segment_ok_.end()) {
-            ok = hit->second;
+        if (int8_t* hit = segment_ok_.find(key)) {
+            ok = *hit == 1;
         } else {
             ok = test();
-            segment_ok_[key] = ok;
+            segment_ok_[key] = ok ? 1 : 2;
         }
     }
     if (!ok) return false;
@@ -549,10 +566,11 @@ bool Search::valid(const Label& L) {
 
 bool Search::dominated(const Label& L) {
     if (L.node >= n_) return false;
-    std::vector<int32_t>& here = at_[2 * static_cast<uint64_t>(L.node) + (L.sigma > 0)];
+    const Settled* here = at_.find(2 * static_cast<uint64_t>(L.node) + (L.sigma > 0));
+    if (!here) return false;
     double r = rho(L.node);
-    for (size_t k = 0; k < here.size() && k < 8; ++k) {
-        const Label& O = labels_[here[k]];
+    for (int32_t k = 0; k < here->n; ++k) {
+        const Label& O = labels_[here->id[k]];
         double th = sweep(O, L.d_in);
         if (th < 0 || O.g + r * th > L.g + 1e-12 * (1 + L.g)) continue;
         if (r > 0 && th > 0) {
@@ -585,15 +603,16 @@ PathResult Search::run() {
         const Label L = labels_[e.label];
         const Label& P = labels_[L.parent];
         uint64_t key = edge_key(P.node, P.sigma, L.node, L.sigma);
-        if (closed_.count(key)) continue;
+        if (closed_.contains(key)) continue;
         if (!valid(L)) continue;
-        closed_[key] = e.label;
+        closed_[key] = e.label + 1;
         if (L.node == n_ + 1) {
             found = e.label;
             break;
         }
         if (dominated(L)) continue;
-        at_[2 * static_cast<uint64_t>(L.node) + (L.sigma > 0)].push_back(e.label);
+        Settled& here = at_[2 * static_cast<uint64_t>(L.node) + (L.sigma > 0)];
+        if (here.n < 8) here.id[here.n++] = e.label;
         expand(e.label);
     }
     out.expansions = expansions_;
