@@ -201,7 +201,7 @@ class StaticMap:
         return bool(self._kernel.point_mode)
 
     def shortest_path(
-        self, start: Array, goal: Array, budget: Budget | None = None
+        self, start: Array | Sequence[float], goal: Array | Sequence[float], budget: Budget | None = None
     ) -> tuple[Array, dict[str, int]]:
         """See :func:`shortest_path`."""
         # Plain floats, not numpy scalars: this is on every query's path (a robot's loop asks a
@@ -304,9 +304,12 @@ class StaticMap:
 
 
 def _xy(p: Array | Sequence[float]) -> tuple[float, float]:
-    """A point as two floats (a tuple's directly: the planners pass tuples)."""
+    """A point as two floats (a tuple's or a 2-vector's directly, without a new array)."""
     if isinstance(p, tuple) and len(p) == 2:
         return float(p[0]), float(p[1])
+    if isinstance(p, np.ndarray) and p.shape == (2,):
+        x, y = p.tolist()
+        return float(x), float(y)
     a = np.asarray(p, dtype=np.float64).reshape(2)
     return float(a[0]), float(a[1])
 
@@ -509,7 +512,7 @@ def shortest_path(
         The goal cannot be reached (walled in, or start or goal outside the workspace).
     BudgetExceeded
     """
-    return m.shortest_path(np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64), budget)
+    return m.shortest_path(start, goal, budget)
 
 
 def path_plan(path: Array, speed: float, *, envelope: str, stats: dict[str, Any] | None = None) -> Plan:
