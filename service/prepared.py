@@ -23,6 +23,7 @@ immutable), so many requests plan on one map at once and none waits behind anoth
 from __future__ import annotations
 
 import hashlib
+import pickle
 import sys
 import threading
 import time
@@ -31,23 +32,27 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from pydantic import TypeAdapter
 
 import planner
-from schemas.environment import ObstacleIn, PlanRequest
+from schemas.environment import PlanRequest
 
 __all__ = ["PreparedMaps", "static_key", "estimate_bytes"]
 
-_OBSTACLES = TypeAdapter(list[ObstacleIn])
-
 
 def static_key(request: PlanRequest, algorithm: str, envelope: str) -> bytes:
-    """Digest of everything a prepared map depends on."""
-    static = [o for o in request.obstacles if o.motion is None]
+    """Digest of everything a prepared map depends on.
+
+    The static obstacles go in as a pickle of their ids and their shapes' validated fields (type,
+    then coordinates as exact binary floats): a third of the cost of serialising them as JSON, on
+    every request's path. The ids count because a cached map's obstacles stand in for the
+    request's own (errors and waits name them). Equal obstacles give equal bytes as long as
+    Python's pickle does (a key is never compared across processes); unequal ones never do.
+    """
     h = hashlib.blake2b(digest_size=20)
     h.update(f"{algorithm}|{envelope}|{request.robot.radius!r}|{request.robot.clearance!r}|".encode())
     h.update(request.workspace.model_dump_json().encode() if request.workspace else b"-")
-    h.update(_OBSTACLES.dump_json(static))
+    static = [(o.id, o.shape.__dict__) for o in request.obstacles if o.motion is None]
+    h.update(pickle.dumps(static, protocol=5))
     return h.digest()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from typing import Any
@@ -53,6 +54,21 @@ def test_the_key_changes_with_what_the_map_is_built_from() -> None:
     assert static_key(base, "direction", "box") != key
     assert static_key(bigger, "visibility", "exact") != key
     assert static_key(fewer, "visibility", "exact") != key
+
+
+def test_the_key_is_the_same_for_the_same_body_and_changes_with_any_static_coordinate_or_id() -> None:
+    doc = load_document("paper-static")
+    key = static_key(request("paper-static"), "visibility", "exact")
+    assert static_key(PlanRequest.model_validate_json(json.dumps(doc)), "visibility", "exact") == key
+    first = doc["obstacles"][0]
+    nudged = {
+        **first,
+        "shape": {**first["shape"], "min": [first["shape"]["min"][0] + 1e-9, first["shape"]["min"][1]]},
+    }
+    renamed = {**first, "id": first["id"] + "-other"}  # a cached map's obstacles name the errors
+    for changed in (nudged, renamed):
+        other = request("paper-static", obstacles=[changed, *doc["obstacles"][1:]])
+        assert static_key(other, "visibility", "exact") != key
 
 
 def test_a_second_request_reuses_the_map_and_gets_the_same_plan() -> None:
