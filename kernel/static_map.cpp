@@ -321,12 +321,24 @@ bool StaticMap::polyline_free(const std::vector<V2>& pts, double thr, Scratch& s
     scratch.begin(feature_count() + offsets_.size());
     scratch.near.clear();
     const size_t n_feat = feature_count();
+    // Only features whose box, grown by thr, meets the polyline's box can come within thr of it
+    // (a circumscribed arc's box is much smaller than a cell).
+    const double gx0 = x0 - thr, gy0 = y0 - thr, gx1 = x1 + thr, gy1 = y1 + thr;
+    auto meets = [&](int32_t f) {
+        if (static_cast<size_t>(f) >= edges_.size()) {
+            const Disc& d = discs_[f - edges_.size()];
+            return d.c.x + d.r >= gx0 && d.c.x - d.r <= gx1 && d.c.y + d.r >= gy0 && d.c.y - d.r <= gy1;
+        }
+        const Edge& e = edges_[f];
+        return std::max(e.a.x, e.b.x) >= gx0 && std::min(e.a.x, e.b.x) <= gx1 && std::max(e.a.y, e.b.y) >= gy0 &&
+               std::min(e.a.y, e.b.y) <= gy1;
+    };
     for (int j = grid_.cy(y0); j <= grid_.cy(y1); ++j)
         for (int i = grid_.cx(x0); i <= grid_.cx(x1); ++i)
             for (const int32_t* f = grid_.begin(i, j); f != grid_.end(i, j); ++f) {
                 if (scratch.seen[*f] == scratch.stamp) continue;
                 scratch.seen[*f] = scratch.stamp;
-                if (static_cast<size_t>(*f) < n_feat) scratch.near.push_back(*f);
+                if (static_cast<size_t>(*f) < n_feat && meets(*f)) scratch.near.push_back(*f);
             }
     for (size_t k = 0; k + 1 < pts.size(); ++k) {
         ++scratch.checks;
