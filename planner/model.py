@@ -240,14 +240,26 @@ class Environment:
     obstacles: tuple[Obstacle, ...] = ()
     workspace: Workspace | None = None
     _extent: float | None = field(default=None, init=False, repr=False, compare=False)
+    _static: tuple[Obstacle, ...] | None = field(default=None, init=False, repr=False, compare=False)
+    _moving: tuple[Obstacle, ...] | None = field(default=None, init=False, repr=False, compare=False)
 
+    # Each split is made once per environment (the planners ask on every step), and only the one
+    # asked for: a fleet's environments hold a thousand static obstacles and a few dozen moving.
     @property
     def static_obstacles(self) -> tuple[Obstacle, ...]:
-        return tuple(o for o in self.obstacles if not o.is_moving)
+        got = self._static
+        if got is None:
+            got = tuple(o for o in self.obstacles if not o.is_moving)
+            object.__setattr__(self, "_static", got)
+        return got
 
     @property
     def moving_obstacles(self) -> tuple[Obstacle, ...]:
-        return tuple(o for o in self.obstacles if o.is_moving)
+        got = self._moving
+        if got is None:
+            got = tuple(o for o in self.obstacles if o.is_moving)
+            object.__setattr__(self, "_moving", got)
+        return got
 
     @property
     def extent(self) -> float:
