@@ -20,9 +20,12 @@ coord_y = st.floats(0.5, HEIGHT - 0.5, allow_nan=False)
 
 
 @st.composite
-def shapes(draw: st.DrawFn) -> Shape:
+def shapes(
+    draw: st.DrawFn, xs: st.SearchStrategy[float] = coord_x, ys: st.SearchStrategy[float] = coord_y
+) -> Shape:
+    """A rectangle, disc or star-shaped polygon centred at a point drawn from ``xs``, ``ys``."""
     kind = draw(st.sampled_from(["rectangle", "circle", "polygon"]))
-    cx, cy = draw(coord_x), draw(coord_y)
+    cx, cy = draw(xs), draw(ys)
     if kind == "rectangle":
         w, h = draw(st.floats(0.2, 3.0)), draw(st.floats(0.2, 3.0))
         return rectangle((cx - w / 2, cy - h / 2), (cx + w / 2, cy + h / 2))

@@ -16,11 +16,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planner import Circle, NoPath, Obstacle, Robot, Workspace, polygon, rectangle
+from planner import NoPath, Obstacle, Robot, Workspace
 from planner.geometry import Array, polyline_length
-from planner.model import Shape
 from planner.shortest.visibility import StaticMap, path_plan, prepare, shortest_path
 from planner.verify import assert_valid
+from tests.planner.strategies import shapes
 from tests.scenarios import load_environment
 
 SIDE = 30.0
@@ -28,25 +28,10 @@ NEVER = 2**31 - 1  # reach_from: no band is ever pruned
 
 
 @st.composite
-def dense_shapes(draw: st.DrawFn) -> Shape:
-    cx, cy = draw(st.floats(0.0, SIDE)), draw(st.floats(0.0, SIDE))
-    kind = draw(st.sampled_from(["rectangle", "circle", "polygon", "polygon"]))
-    if kind == "rectangle":
-        w, h = draw(st.floats(0.2, 4.0)), draw(st.floats(0.2, 4.0))
-        return rectangle((cx - w / 2, cy - h / 2), (cx + w / 2, cy + h / 2))
-    if kind == "circle":
-        return Circle(np.array([cx, cy]), draw(st.floats(0.1, 1.5)))
-    n = draw(st.integers(3, 9))
-    gaps = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
-    angles = np.cumsum(gaps) / gaps.sum() * 2 * math.pi
-    radii = np.array(draw(st.lists(st.floats(0.2, 2.2), min_size=n, max_size=n)))
-    return polygon(np.column_stack((cx + radii * np.cos(angles), cy + radii * np.sin(angles))))
-
-
-@st.composite
 def dense_maps(draw: st.DrawFn) -> tuple[tuple[Obstacle, ...], Robot, Workspace | None]:
     count = draw(st.integers(20, 70))
-    obstacles = tuple(Obstacle(f"o{i}", draw(dense_shapes())) for i in range(count))
+    anywhere = st.floats(0.0, SIDE)
+    obstacles = tuple(Obstacle(f"o{i}", draw(shapes(anywhere, anywhere))) for i in range(count))
     radius = draw(st.sampled_from([0.3, 0.05, 0.0]))
     workspace = draw(st.sampled_from([Workspace(0.0, 0.0, SIDE, SIDE), None]))
     return obstacles, Robot(radius, 0.1 if radius else 0.0, 1.0), workspace
