@@ -47,6 +47,10 @@ namespace {
 
 constexpr int kFirstBand = 3;  // band 0: node-grid rings [0, 3); band b: [3 * 2^(b-1), 3 * 2^b)
 constexpr double kAngleTol = 1e-9;
+// The distance between two points at distances a and b from one centre, in directions whose
+// angle has cosine cosd (the law of cosines).
+double chord(double a, double b, double cosd) { return std::sqrt(std::max(0.0, a * a + b * b - 2 * a * b * cosd)); }
+
 // How many items grid g holds in the cells less than r rings from cell (i0, j0).
 int32_t within_rings(const Grid& g, int i0, int j0, int r) {
     if (r <= 0) return 0;
@@ -280,14 +284,13 @@ BandView& Search::band(int32_t v, int sigma, int b) {
     view.goal = goal_;
     view.rest.reserve(view.band->tangents.size());
     view.bound.reserve(TangentBand::kSectors);
-    const Grid& g = m_.node_grid();
-    double lmin = b == 0 ? 0.0 : std::max(0.0, ((kFirstBand << (b - 1)) - 1) * g.cell - rho(v) - m_.max_rho());
+    double lmin = b == 0 ? 0.0 : band_min(v, b);
     // The nearest point of that arc is its point towards the goal when the sector holds the
     // goal's direction u, else its edge nearest u (the one more aligned with it).
     V2 c = centre(v), e = goal_ - c;
     double dist = norm(e), margin = 1e-9 * (1 + lmin + dist);
     V2 u = dist > 0 ? (1.0 / dist) * e : V2{1, 0};
-    const V2* edge = TangentBand::sector_edges();
+    const V2* edge = TangentBand::Sector::edges();
     for (int sec = 0; sec < TangentBand::kSectors; ++sec) {
         if (view.band->sector_start[sec] == view.band->sector_start[sec + 1]) continue;
         V2 lo = edge[sec], hi = edge[sec + 1];
@@ -295,8 +298,7 @@ BandView& Search::band(int32_t v, int sigma, int b) {
         if (cross(lo, u) >= -1e-9 && cross(u, hi) >= -1e-9) {
             near = std::fabs(dist - lmin);
         } else {
-            double cosd = std::max(dot(lo, u), dot(hi, u));
-            near = std::sqrt(std::max(0.0, dist * dist + lmin * lmin - 2 * dist * lmin * cosd));
+            near = chord(dist, lmin, std::max(dot(lo, u), dot(hi, u)));
         }
         view.bound.push_back({lmin + std::max(0.0, near - rho(v)) - margin, sec});
     }
@@ -464,7 +466,7 @@ double Search::band_bound(const Label& L, int b, const std::bitset<Reach::kSecto
                     cosd = std::max(cosd, dot(edge[(su - j + K) % K + 1], u));
                     break;
                 }
-            nearest = std::sqrt(std::max(0.0, dist * dist + lmin * lmin - 2 * dist * lmin * cosd));
+            nearest = chord(dist, lmin, cosd);
         }
         to_goal = std::max(to_goal, nearest - 1e-9 * (1 + lmin + dist));
     }

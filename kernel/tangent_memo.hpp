@@ -92,8 +92,6 @@ struct TangentBand {
     // looked for only through them (none: never).
     std::bitset<Reach::kSectors> onward = std::bitset<Reach::kSectors>().set();
 
-    static const V2* sector_edges() { return Sector::edges(); }
-    static int sector_of(V2 d) { return Sector::of(d); }
     // Takes the tangents found (each with the sector of its direction) and groups them.
     void seal(const std::vector<Tangent>& found, const std::vector<uint8_t>& sector) {
         int32_t count[kSectors] = {};
