@@ -204,7 +204,7 @@ StaticMap::StaticMap(const std::vector<V2>& vertices, const std::vector<int32_t>
     memo_.reset(nodes_.size(), budget);
 }
 
-bool StaticMap::inside_shape(V2 p, int32_t except) const {
+bool StaticMap::inside_shape(V2 p, int32_t except, bool clear) const {
     const int32_t n_poly = static_cast<int32_t>(offsets_.empty() ? 0 : offsets_.size() - 1);
     int i = shape_grid_.cx(p.x), j = shape_grid_.cy(p.y);
     for (const int32_t* k = shape_grid_.begin(i, j); k != shape_grid_.end(i, j); ++k) {
@@ -212,26 +212,27 @@ bool StaticMap::inside_shape(V2 p, int32_t except) const {
         if (*k >= n_poly) {
             const Disc& d = discs_[*k - n_poly];
             if (norm(p - d.c) < d.r - tol_) return true;
-        } else if (strictly_inside_polygon(*k, p)) {
+        } else if (strictly_inside_polygon(*k, p, clear)) {
             return true;
         }
     }
     return false;
 }
 
-bool StaticMap::strictly_inside_polygon(int32_t p, V2 q) const {
+bool StaticMap::strictly_inside_polygon(int32_t p, V2 q, bool clear) const {
     int32_t a = offsets_[p], b = offsets_[p + 1];
     bool in = false;
-    double near = std::numeric_limits<double>::infinity();
     for (int32_t k = a; k < b; ++k) {
         V2 u = vertices_[k], v = vertices_[k + 1 < b ? k + 1 : a];
         if ((u.y > q.y) != (v.y > q.y)) {
             double x = u.x + (q.y - u.y) * (v.x - u.x) / (v.y - u.y);
             if (x > q.x) in = !in;
         }
-        near = std::min(near, point_segment_distance(q, u, v));
     }
-    return in && near > tol_;
+    if (!in || clear) return in;
+    for (int32_t k = a; k < b; ++k)
+        if (point_segment_distance(q, vertices_[k], vertices_[k + 1 < b ? k + 1 : a]) <= tol_) return false;
+    return true;
 }
 
 // Point robot: does segment a b pass through polygon p's interior? It does when it properly
@@ -586,7 +587,7 @@ void StaticMap::block_rays(int32_t q, V2 c, double k, Reach& out) const {
     }
 }
 
-double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {
+double StaticMap::boundary_distance(V2 p, double cap, Scratch& scratch) const {
     scratch.begin(feature_count() + offsets_.size());
     double best = cap;
     for (int j = grid_.cy(p.y - cap); j <= grid_.cy(p.y + cap); ++j)
@@ -602,13 +603,22 @@ double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {
                     best = std::min(best, point_segment_distance(p, e.a, e.b));
                 }
             }
-    return inside_shape(p, -1) ? 0.0 : best;
+    return best;
+}
+
+// Every edge within `cap` of p was measured and the others are farther, so when the nearest is
+// beyond the tolerance, p is not near any polygon's boundary and crossings decide inside_shape.
+double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {
+    double best = boundary_distance(p, cap, scratch);
+    return inside_shape(p, -1, best > tol_) ? 0.0 : best;
 }
 
 bool StaticMap::point_free(V2 p, Scratch& scratch) const {
     if (!in_workspace(p)) return false;
     if (point_mode_) return !inside_shape(p, -1);
-    return clearance(p, safety_, scratch) >= need();
+    double best = boundary_distance(p, safety_, scratch);
+    if (best < need()) return false;  // a nearer boundary decides alone
+    return (inside_shape(p, -1, best > tol_) ? 0.0 : best) >= need();
 }
 
 }  // namespace detour

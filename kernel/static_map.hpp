@@ -202,9 +202,15 @@ class StaticMap {
     // Lowers out.d[s] to `far` for each sector s of rays every one of which passes through shape
     // q (a polygon id, or a disc id offset by the polygon count) within `far` (reach()).
     void block_rays(int32_t q, V2 c, double k, Reach& out) const;
-    bool strictly_inside_polygon(int32_t p, V2 q) const;
-    // Is p strictly inside some obstacle (shape `except` aside: polygons, then discs)?
-    bool inside_shape(V2 p, int32_t except) const;
+    // Is q inside polygon p and farther than the tolerance from its boundary? With `clear` the
+    // caller knows q is farther than that from every edge, and only the crossings are counted.
+    bool strictly_inside_polygon(int32_t p, V2 q, bool clear = false) const;
+    // Is p strictly inside some obstacle (shape `except` aside: polygons, then discs)? `clear`:
+    // as strictly_inside_polygon's.
+    bool inside_shape(V2 p, int32_t except, bool clear = false) const;
+    // Distance from p to the nearest edge or disc of the obstacles, capped at `cap` (0 inside a
+    // disc; a point inside a polygon is measured to its boundary).
+    double boundary_distance(V2 p, double cap, Scratch& scratch) const;
 
     std::vector<V2> vertices_;
     std::vector<int32_t> offsets_;
