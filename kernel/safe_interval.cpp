@@ -32,12 +32,6 @@ class Graph {
         pts_ = {in.start, in.goal};
         pts_.insert(pts_.end(), standing.p.begin(), standing.p.end());
         n_static_ = standing.p.size();
-        soa_.resize(6 * n_static_);
-        for (size_t j = 0; j < n_static_; ++j) {
-            soa_[j] = standing.p[j].x, soa_[n_static_ + j] = standing.p[j].y;
-            soa_[2 * n_static_ + j] = standing.ein[j].x, soa_[3 * n_static_ + j] = standing.ein[j].y;
-            soa_[4 * n_static_ + j] = standing.eout[j].x, soa_[5 * n_static_ + j] = standing.eout[j].y;
-        }
         // Side-step and trail points come from the corners of movers' bounds at many instants,
         // so many nearly coincide; a point closer than `merge` to one already kept would add a
         // vertex (and a chain per neighbour) for waiting at practically the same place.
@@ -65,6 +59,7 @@ class Graph {
         n_extra_ = pts_.size() - 2 - n_static_;
         for (V2 q : in.trail) add(q);
         size_t n = pts_.size();
+        static_grid_ = point_grid(2, 2 + n_static_, deadline);
         extra_grid_ = point_grid(2 + n_static_, 2 + n_static_ + n_extra_, deadline);
         trail_grid_ = point_grid(2 + n_static_ + n_extra_, n, deadline);
         nbrs_.resize(n);
@@ -89,12 +84,27 @@ class Graph {
     // segment is free of static obstacles is asked only when the search gets to it (free()).
     // i's neighbour at `pos` in the order of their edges' keys less the departure (|p - q| +
     // |q - goal|, ties by index), or -1 past the last: a state offers them one at a time behind a
-    // cursor instead of pushing them all, and reads few, so they are sorted only as far as read
-    // (the rest wait in a min-heap).
+    // cursor instead of pushing them all, and reads few, so they are found and sorted only as far
+    // as read. The goal and side-step points wait in a min-heap from the start; the standing
+    // points join it cell by cell of a grid, the cells taken in the order of a lower bound of
+    // their points' keys (an ellipse round i and the goal grows), so that a key comes out of the
+    // heap only when no cell not taken yet can hold a smaller one. On a 1,000-obstacle map a
+    // vertex has some 8,000 standing points to test, and an expansion reads a handful.
     int32_t neighbour(int32_t i, int32_t pos, Deadline& deadline) {
-        Neighbours& nb = neighbours(i, deadline);
-        while (static_cast<int32_t>(nb.sorted.size()) <= pos && !nb.rest.empty()) {
-            std::pop_heap(nb.rest.begin(), nb.rest.end(), std::greater<std::pair<double, int32_t>>());
+        Neighbours& nb = neighbours(i);
+        auto later = std::greater<std::pair<double, int32_t>>();
+        while (static_cast<int32_t>(nb.sorted.size()) <= pos) {
+            double top = nb.rest.empty() ? kInf : nb.rest.front().first;
+            while (!nb.cells.empty() && nb.cells.front().first <= top) {
+                if (deadline.expired()) throw Expired{};
+                std::pop_heap(nb.cells.begin(), nb.cells.end(), later);
+                int32_t c = nb.cells.back().second;
+                nb.cells.pop_back();
+                take_cell(i, c, nb);
+                top = nb.rest.empty() ? kInf : nb.rest.front().first;
+            }
+            if (nb.rest.empty()) break;
+            std::pop_heap(nb.rest.begin(), nb.rest.end(), later);
             nb.sorted.push_back(nb.rest.back().second);
             nb.rest.pop_back();
         }
@@ -103,26 +113,103 @@ class Graph {
 
     struct Neighbours {
         std::vector<int32_t> sorted;
-        std::vector<std::pair<double, int32_t>> rest;
+        std::vector<std::pair<double, int32_t>> rest;   // found, not read yet: a min-heap by key
+        std::vector<std::pair<double, int32_t>> cells;  // static_grid_ cells to take: a min-heap by bound
+        std::vector<uint64_t> queued;                   // by cell: queued or taken (bits)
     };
 
-    Neighbours& neighbours(int32_t i, Deadline& deadline) {
+    Neighbours& neighbours(int32_t i) {
         Neighbours& nb = nbrs_[i];
         if (done_[i]) return nb;
         thread_local std::vector<int32_t> found;
         std::vector<int32_t>& out = found;
         out.clear();
-        V2 p = pts_[i];
-        tangent_to(i, deadline, out);
         if (i != 1) out.push_back(1);
         nearest(i, extra_grid_, static_cast<int32_t>(2 + n_static_), kExtraNeighbours, out);
         nearest(i, trail_grid_, static_cast<int32_t>(2 + n_static_ + n_extra_), kTrailNeighbours, out);
         std::vector<std::pair<double, int32_t>>& keyed = nb.rest;
         keyed.reserve(out.size());
-        for (int32_t v : out) keyed.push_back({norm(pts_[v] - p) + norm(pts_[v] - pts_[1]), v});
+        for (int32_t v : out) keyed.push_back({edge_key(i, v), v});
         std::make_heap(keyed.begin(), keyed.end(), std::greater<std::pair<double, int32_t>>());
+        const Grid& g = static_grid_;
+        if (!g.items.empty()) {
+            nb.queued.assign((static_cast<size_t>(g.nx) * g.ny + 63) / 64, 0);
+            seed_cells(i, nb);
+        }
         done_[i] = 1;
         return nb;
+    }
+
+    // Queues the first cells for vertex i: ones that hold the grid's point of least key. A key
+    // |p - q| + |q - goal| is least on the segment from p to the goal, so that is p's cell when p
+    // is on the grid, else the cell where the segment enters it; when the segment misses the
+    // grid the least is on its edge, and every cell along the edge is queued.
+    void seed_cells(int32_t i, Neighbours& nb) const {
+        const Grid& g = static_grid_;
+        V2 p = pts_[i], q = pts_[1];
+        double x1 = g.x0 + g.nx * g.cell, y1 = g.y0 + g.ny * g.cell;
+        if (p.x >= g.x0 && p.x <= x1 && p.y >= g.y0 && p.y <= y1) return queue_cell(i, g.cx(p.x), g.cy(p.y), nb);
+        // Liang-Barsky: the least s in [0, 1] with p + s (q - p) on the grid, if any.
+        double lo = 0, hi = 1;
+        V2 d = q - p;
+        const double start[2] = {p.x, p.y}, dir[2] = {d.x, d.y}, low[2] = {g.x0, g.y0}, high[2] = {x1, y1};
+        for (int k = 0; k < 2 && lo <= hi; ++k) {
+            if (dir[k] == 0) {
+                if (start[k] < low[k] || start[k] > high[k]) hi = -1;
+                continue;
+            }
+            double a = (low[k] - start[k]) / dir[k], b = (high[k] - start[k]) / dir[k];
+            lo = std::max(lo, std::min(a, b)), hi = std::min(hi, std::max(a, b));
+        }
+        if (lo <= hi) {
+            V2 e = p + lo * d;
+            return queue_cell(i, g.cx(e.x), g.cy(e.y), nb);
+        }
+        for (int a = 0; a < g.nx; ++a) queue_cell(i, a, 0, nb), queue_cell(i, a, g.ny - 1, nb);
+        for (int b = 0; b < g.ny; ++b) queue_cell(i, 0, b, nb), queue_cell(i, g.nx - 1, b, nb);
+    }
+
+    // |p_i - p_v| + |p_v - goal|: the order in which i's neighbours are offered.
+    double edge_key(int32_t i, int32_t v) const { return norm(pts_[v] - pts_[i]) + norm(pts_[v] - pts_[1]); }
+
+    // Queues cell (ci, cj) of static_grid_ for vertex i behind a lower bound of its points' keys:
+    // the distances from i and from the goal to the cell's box, which is padded so that a point
+    // the grid clamped into a border cell, or rounding, never falls outside it.
+    void queue_cell(int32_t i, int ci, int cj, Neighbours& nb) const {
+        const Grid& g = static_grid_;
+        size_t c = static_cast<size_t>(cj) * g.nx + ci;
+        if (nb.queued[c / 64] >> (c % 64) & 1) return;
+        nb.queued[c / 64] |= uint64_t{1} << (c % 64);
+        double pad = 1e-6 * g.cell + 1e-12 * (std::fabs(g.x0) + std::fabs(g.y0));
+        Box box{g.x0 + ci * g.cell - pad, g.y0 + cj * g.cell - pad, g.x0 + (ci + 1) * g.cell + pad,
+                g.y0 + (cj + 1) * g.cell + pad};
+        auto to_box = [&](V2 q) {
+            double dx = std::max({box.x0 - q.x, 0.0, q.x - box.x1}), dy = std::max({box.y0 - q.y, 0.0, q.y - box.y1});
+            return std::sqrt(dx * dx + dy * dy);
+        };
+        double bound = (to_box(pts_[i]) + to_box(pts_[1])) * (1 - 1e-12);
+        nb.cells.push_back({bound, static_cast<int32_t>(c)});
+        std::push_heap(nb.cells.begin(), nb.cells.end(), std::greater<std::pair<double, int32_t>>());
+    }
+
+    // Puts cell c's standing points that i's segment is tangent to (tangent()) in i's heap, and
+    // queues the cell's eight neighbours: the cells a growing ellipse meets are connected, so
+    // every cell is queued before its bound can come up.
+    void take_cell(int32_t i, int32_t c, Neighbours& nb) const {
+        const Grid& g = static_grid_;
+        int ci = c % g.nx, cj = c / g.nx;
+        for (const int32_t* it = g.begin(ci, cj); it != g.end(ci, cj); ++it) {
+            int32_t v = 2 + *it;
+            if (v != i && tangent(i, v)) {
+                nb.rest.push_back({edge_key(i, v), v});
+                std::push_heap(nb.rest.begin(), nb.rest.end(), std::greater<std::pair<double, int32_t>>());
+            }
+        }
+        for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) {
+                int a = ci + di, b = cj + dj;
+                if ((di || dj) && a >= 0 && a < g.nx && b >= 0 && b < g.ny) queue_cell(i, a, b, nb);
+            }
     }
 
     // The points [from, to) on a grid like the map's (items are indices from `from`).
@@ -194,38 +281,21 @@ class Graph {
         return thr_[i];
     }
 
-    // Appends to `out` the standing points v (other than i) such that the line from vertex i to v
-    // is tangent to v's polygon at v, and to i's at i when i is a standing point itself: both of
-    // the polygon's sides there on one side of the line, within the tolerance. Every standing
-    // point is tested, so the test runs over the points' coordinates laid out by component, in
-    // blocks the compiler vectorises (a mask first, then the few kept); a vertex whose sides are
-    // (0, 0) passes its own half of the test, as every vertex that is not a standing point must.
-    void tangent_to(int32_t i, Deadline& deadline, std::vector<int32_t>& out) const {
-        const double px = pts_[i].x, py = pts_[i].y, tol = tol_;
+    // Is the line from vertex i to standing point v tangent to v's polygon at v, and to i's at i
+    // when i is a standing point itself: both of the polygon's sides there on one side of the
+    // line, within the tolerance? A vertex whose sides are (0, 0) passes its own half of the
+    // test, as every vertex that is not a standing point must; a point on i itself fails.
+    bool tangent(int32_t i, int32_t v) const {
         V2 ai{0, 0}, bi{0, 0};
         if (is_static(i)) ai = standing_.ein[i - 2], bi = standing_.eout[i - 2];
-        const double *sx = soa_.data(), *sy = sx + n_static_, *ax = sy + n_static_, *ay = ax + n_static_,
-                     *bx = ay + n_static_, *by = bx + n_static_;
-        // The mask is doubles (1 or 0) and the tests non-short-circuit: what SSE2 vectorises.
-        constexpr size_t kBlock = 1024;
-        double mask[kBlock];
-        for (size_t from = 0; from < n_static_; from += kBlock) {
-            if (deadline.expired()) throw Expired{};
-            size_t len = std::min(n_static_ - from, kBlock);
-            const double *x = sx + from, *y = sy + from, *eix = ax + from, *eiy = ay + from, *eox = bx + from,
-                         *eoy = by + from;
-            for (size_t j = 0; j < len; ++j) {
-                double dx = x[j] - px, dy = y[j] - py;
-                double tl = tol * std::sqrt(dx * dx + dy * dy);
-                double c1 = eix[j] * dy - eiy[j] * dx, c2 = dx * eoy[j] - dy * eox[j];  // cross(ein, d), cross(d, eout)
-                double c3 = ai.x * dy - ai.y * dx, c4 = dx * bi.y - dy * bi.x;
-                bool there = ((c1 >= -tl) & (c2 >= -tl)) | ((c1 <= tl) & (c2 <= tl));
-                bool here = ((c3 >= -tl) & (c4 >= -tl)) | ((c3 <= tl) & (c4 <= tl));
-                mask[j] = (there & here & (tl > 0)) ? 1.0 : 0.0;
-            }
-            for (size_t j = 0; j < len; ++j)
-                if (mask[j] != 0 && static_cast<int32_t>(from + j + 2) != i) out.push_back(static_cast<int32_t>(from + j + 2));
-        }
+        V2 ev = standing_.ein[v - 2], fv = standing_.eout[v - 2];
+        double dx = pts_[v].x - pts_[i].x, dy = pts_[v].y - pts_[i].y;
+        double tl = tol_ * std::sqrt(dx * dx + dy * dy);
+        double c1 = ev.x * dy - ev.y * dx, c2 = dx * fv.y - dy * fv.x;  // cross(ein, d), cross(d, eout)
+        double c3 = ai.x * dy - ai.y * dx, c4 = dx * bi.y - dy * bi.x;
+        bool there = (c1 >= -tl && c2 >= -tl) || (c1 <= tl && c2 <= tl);
+        bool here = (c3 >= -tl && c4 >= -tl) || (c3 <= tl && c4 <= tl);
+        return there && here && tl > 0;
     }
 
     const StaticMap& map_;
@@ -234,7 +304,7 @@ class Graph {
     double tol_;
     std::vector<V2> pts_;
     size_t n_static_, n_extra_ = 0;
-    std::vector<double> soa_;  // the standing points' x, y, ein x, ein y, eout x, eout y, each n_static_ long
+    Grid static_grid_;              // standing points, for neighbour()
     Grid extra_grid_, trail_grid_;  // side-step and trail points, for nearest()
     std::vector<Neighbours> nbrs_;
     std::vector<uint8_t> done_;
