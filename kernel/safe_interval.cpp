@@ -21,6 +21,11 @@ constexpr size_t kTrailNeighbours = 12;
 // are not added (see Graph): on the shared and generated scenes this drops up to half of them
 // with the same arrivals, and the nearest neighbours offered are no longer crowded by copies.
 constexpr double kMergeFraction = 0.05;
+// Standing points per cell of the grid a vertex's neighbours are found on (see neighbour()): with
+// build_grid's own cells (about two points each) a paper-10 fleet's searches took 63.1 M
+// instructions against the full scan's 61.1 M, with 16 or 48 per cell 61.1 M; the 50-robot fleet
+// on scale-1000 was 15-20 % faster than the full scan with any of the three.
+constexpr double kStaticPerCell = 16;
 
 uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
 
@@ -59,7 +64,7 @@ class Graph {
         n_extra_ = pts_.size() - 2 - n_static_;
         for (V2 q : in.trail) add(q);
         size_t n = pts_.size();
-        static_grid_ = point_grid(2, 2 + n_static_, deadline);
+        static_grid_ = point_grid(2, 2 + n_static_, deadline, kStaticPerCell);
         extra_grid_ = point_grid(2 + n_static_, 2 + n_static_ + n_extra_, deadline);
         trail_grid_ = point_grid(2 + n_static_ + n_extra_, n, deadline);
         nbrs_.resize(n);
@@ -212,8 +217,9 @@ class Graph {
             }
     }
 
-    // The points [from, to) on a grid like the map's (items are indices from `from`).
-    Grid point_grid(size_t from, size_t to, Deadline& deadline) const {
+    // The points [from, to) on a grid like the map's (items are indices from `from`), or with
+    // cells of about `per_cell` points.
+    Grid point_grid(size_t from, size_t to, Deadline& deadline, double per_cell = 0) const {
         std::vector<Box> boxes;
         Box all{kInf, kInf, -kInf, -kInf};
         for (size_t v = from; v < to; ++v) {
@@ -222,7 +228,9 @@ class Graph {
             all = {std::min(all.x0, q.x), std::min(all.y0, q.y), std::max(all.x1, q.x), std::max(all.y1, q.y)};
         }
         if (boxes.empty()) all = {0, 0, 0, 0};
-        return build_grid(boxes, all, 1e-9, deadline);
+        double cell = std::sqrt(std::max(all.x1 - all.x0, 1e-9) * std::max(all.y1 - all.y0, 1e-9) * per_cell /
+                                static_cast<double>(std::max<size_t>(boxes.size(), 1)));
+        return build_grid(boxes, all, std::max(cell, 1e-9), deadline);
     }
 
     // The `count` points of grid g (vertices from + its items) nearest to vertex i (i aside; ties
