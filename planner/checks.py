@@ -275,10 +275,13 @@ def _signed_distances(
         rows, rings, boundaries = rows[near], rings[near], boundaries[near]
     if len(rows):
         points = shapely.points([env.start, env.goal]) if ends is None else ends
-        depth = shapely.distance(boundaries[:, None], points[None, :])
-        inside = shapely.contains_xy(
-            rings[:, None], np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
-        )
+        # GEOS measures an edge whose squared length underflows (a rectangle 1e-172 m thin, say)
+        # as the point it is, correctly, but the division leaves the floating-point flag that
+        # numpy reports after the ufunc as a RuntimeWarning (an error under the test settings).
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            depth = shapely.distance(boundaries[:, None], points[None, :])
+            xs, ys = np.array([[env.start[0], env.goal[0]]]), np.array([[env.start[1], env.goal[1]]])
+            inside = shapely.contains_xy(rings[:, None], xs, ys)
         distances[rows] = np.where(inside, -depth, depth)
     if circles:
         discs = [o.shape for _, o in circles if isinstance(o.shape, Circle)]

@@ -182,3 +182,17 @@ def test_a_prepared_map_keeps_its_static_shapes_and_plans_as_without() -> None:
     assert (with_map.value.message, with_map.value.obstacle_id) == (without.value.message, "pillar")
     a, b = planner.plan(env, prepared=prepared), planner.plan(env)
     assert np.array_equal(a.waypoints, b.waypoints)
+
+
+def test_an_end_beside_a_rectangle_thinner_than_a_square_can_hold_is_measured_without_a_warning() -> None:
+    """Found by schemathesis: a rectangle 7e-172 m thin, whose short edges' squared length
+    underflows. GEOS measures those edges as the points they are, but its division left the
+    floating-point flag that numpy turns into a RuntimeWarning (an error under the tests'
+    settings, so a 500). The start is blocked, and said so."""
+    sliver = Obstacle("a", planner.rectangle((-392004139.6496757, 5.8e-195), (0.41, 6.8e-172)))
+    env = Environment(
+        planner.Robot(319804258.2, 0.0, 1.0), (0.0, 213221470.9), (100198424.9, 362345861.6), (sliver,)
+    )
+    with pytest.raises(planner.StartBlocked) as blocked:
+        check_environment(env)
+    assert blocked.value.obstacle_id == "a"
