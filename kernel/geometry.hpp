@@ -24,6 +24,9 @@ inline double norm(V2 a) { return std::sqrt(a.x * a.x + a.y * a.y); }  // not hy
 inline V2 left(V2 a) { return {-a.y, a.x}; }  // a turned by +90 degrees
 inline V2 unit(V2 a) {
     double n = norm(a);
+    // A vector below about 1e-154 has a square that underflows to 0 (a polygon edge 1e-200 long,
+    // say): hypot does not, and such a vector still has a direction.
+    if (!(n > 0) && (a.x != 0 || a.y != 0)) n = std::hypot(a.x, a.y);
     return n > 0 ? V2{a.x / n, a.y / n} : V2{0.0, 0.0};
 }
 

@@ -390,3 +390,21 @@ def test_a_map_holds_its_static_part_of_the_scene_extent(name: str) -> None:
     m = prepare(env.obstacles, env.robot, workspace=env.workspace)
     ends = (abs(env.start[0]), abs(env.start[1]), abs(env.goal[0]), abs(env.goal[1]))
     assert max(m.extent, *ends, *(o.shape.extent for o in env.moving_obstacles)) == env.extent
+
+
+@pytest.mark.parametrize("height", [1e-100, 1e-200, 1e-300])
+def test_a_sliver_thinner_than_a_square_can_hold_is_wrapped_like_a_thin_one(height: float) -> None:
+    """A rectangle 1e-200 m thin has edges whose squared length underflows to 0: its corners
+    still have directions, so the path goes round its end as round a sliver 1e-100 m thin
+    (until the kernel's unit vectors fell back on hypot, no corner was a bend there, and the
+    search answered a false no_path)."""
+    robot = Robot(0.2, 0.0, 1.0)
+
+    def plan_round(h: float) -> planner.Plan:
+        sliver = Obstacle("sliver", rectangle((0.0, 0.0), (5.0, h)))
+        env = Environment(robot, (-1.0, -3.0), (9.0, 8.0), (sliver,))
+        got = planner.plan(env, time_budget=None)
+        assert_valid(env, got)
+        return got
+
+    assert plan_round(height).duration == pytest.approx(plan_round(1e-3).duration, abs=1e-3)
