@@ -23,8 +23,8 @@ constexpr size_t kTrailNeighbours = 12;
 constexpr double kMergeFraction = 0.05;
 // Standing points per cell of the grid a vertex's neighbours are found on (see neighbour()): with
 // build_grid's own cells (about two points each) a paper-10 fleet's searches took 63.1 M
-// instructions against the full scan's 61.1 M, with 16 or 48 per cell 61.1 M; the 50-robot fleet
-// on scale-1000 was 15-20 % faster than the full scan with any of the three.
+// instructions against the full scan's 61.1 M, with 16 per cell 61.1 M and with 48 61.2 M; the
+// 50-robot fleet on scale-1000 was 16-21 % faster than the full scan with any of the three.
 constexpr double kStaticPerCell = 16;
 
 uint64_t key(int32_t a, int32_t b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
