@@ -606,19 +606,22 @@ double StaticMap::boundary_distance(V2 p, double cap, Scratch& scratch) const {
     return best;
 }
 
-// Every edge within `cap` of p was measured and the others are farther, so when the nearest is
-// beyond the tolerance, p is not near any polygon's boundary and crossings decide inside_shape.
+// Every edge within the cap of p was measured and the others are farther, so when the nearest
+// (`boundary`) is beyond the tolerance, p is not near any polygon's boundary and crossings decide.
+double StaticMap::clearance_from(V2 p, double boundary) const {
+    return inside_shape(p, -1, boundary > tol_) ? 0.0 : boundary;
+}
+
 double StaticMap::clearance(V2 p, double cap, Scratch& scratch) const {
-    double best = boundary_distance(p, cap, scratch);
-    return inside_shape(p, -1, best > tol_) ? 0.0 : best;
+    return clearance_from(p, boundary_distance(p, cap, scratch));
 }
 
 bool StaticMap::point_free(V2 p, Scratch& scratch) const {
     if (!in_workspace(p)) return false;
     if (point_mode_) return !inside_shape(p, -1);
-    double best = boundary_distance(p, safety_, scratch);
-    if (best < need()) return false;  // a nearer boundary decides alone
-    return (inside_shape(p, -1, best > tol_) ? 0.0 : best) >= need();
+    double boundary = boundary_distance(p, safety_, scratch);
+    if (boundary < need()) return false;  // a nearer boundary decides alone
+    return clearance_from(p, boundary) >= need();
 }
 
 }  // namespace detour

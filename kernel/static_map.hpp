@@ -211,6 +211,8 @@ class StaticMap {
     // Distance from p to the nearest edge or disc of the obstacles, capped at `cap` (0 inside a
     // disc; a point inside a polygon is measured to its boundary).
     double boundary_distance(V2 p, double cap, Scratch& scratch) const;
+    // clearance() of p given its boundary_distance().
+    double clearance_from(V2 p, double boundary) const;
 
     std::vector<V2> vertices_;
     std::vector<int32_t> offsets_;
