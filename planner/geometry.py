@@ -139,14 +139,16 @@ def ring_signed_areas(coords: Array, counts: Index) -> Array:
 
 def point_segment_distance(p: Array, a: Array, b: Array) -> Array:
     """Distance from points ``p`` to segments ``a b`` (broadcasting over leading axes)."""
-    ab = b - a
-    ap = p - a
-    denom = np.einsum("...i,...i->...", ab, ab)
+    # By coordinates, not einsum over a last axis of two: the same sums, at a fraction of the
+    # per-call cost (a fleet asks this of short paths many times).
+    p, a, b = np.asarray(p), np.asarray(a), np.asarray(b)
+    px, py, ax, ay = p[..., 0], p[..., 1], a[..., 0], a[..., 1]
+    abx, aby = b[..., 0] - ax, b[..., 1] - ay
+    denom = abx * abx + aby * aby
     with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(denom > 0, np.einsum("...i,...i->...", ap, ab) / np.where(denom > 0, denom, 1), 0.0)
+        t = np.where(denom > 0, ((px - ax) * abx + (py - ay) * aby) / np.where(denom > 0, denom, 1), 0.0)
     t = np.clip(t, 0.0, 1.0)
-    closest = a + t[..., None] * ab
-    return np.asarray(np.hypot(*(p - closest).T).T)
+    return np.asarray(np.hypot(px - (ax + t * abx), py - (ay + t * aby)))
 
 
 def segment_segment_distance(p0: Array, p1: Array, q0: Array, q1: Array) -> Array:
