@@ -98,6 +98,9 @@ SIMPLIFY = 0.02
 """How far (as a fraction of the separation) a robot's disc may follow a simplified plan; the disc
 grows by as much (see :func:`simplify_rows`)."""
 
+_PAIR_BLOCK = 256
+"""Later robots whose distances to the earlier ones :func:`check_fleet` measures in one array."""
+
 _MIN_DISC = TOUCH_TOL
 """Radius of a robot's disc where the separation rule gives it none (a point robot without extra
 clearance): a hair larger than nothing, so the disc is a valid obstacle; conservative by 1e-6 m."""
@@ -212,22 +215,29 @@ def check_fleet(fleet: Fleet) -> None:
             check_environment(fleet.environment(r) if j == 0 else _near_ends(fleet, r, boxes))
         except PlannerError as exc:
             raise _tag(exc, j, r) from None
+    # Every pair, the later robot j against each earlier i, in blocks of later robots (a block's
+    # distances are one array; a fleet of thousands never needs all pairs at once).
+    rad = np.array([r.robot.radius for r in robots], dtype=np.float64)
+    clr = np.array([r.robot.clearance for r in robots], dtype=np.float64)
+    index = np.arange(len(robots))
     for end, error in (("start", StartBlocked), ("goal", GoalBlocked)):
         pts = np.array([getattr(r, end) for r in robots], dtype=np.float64)
-        for j in range(1, len(robots)):
-            d = np.hypot(*(pts[:j] - pts[j]).T)
-            need = np.array([separation(robots[i].robot, robots[j].robot) for i in range(j)])
-            close = np.flatnonzero(d < need - TOUCH_TOL)
+        for j0 in range(1, len(robots), _PAIR_BLOCK):
+            upto = min(j0 + _PAIR_BLOCK, len(robots))
+            p, q = pts[None, :upto], pts[j0:upto, None]  # every i below upto, every j of the block
+            d = np.hypot(p[..., 0] - q[..., 0], p[..., 1] - q[..., 1])
+            need = rad[None, :upto] + rad[j0:upto, None] + np.maximum(clr[None, :upto], clr[j0:upto, None])
+            close = np.argwhere((d < need - TOUCH_TOL) & (index[None, :upto] < index[j0:upto, None]))
             if len(close):
-                i = int(close[0])
-                a, b = robots[i], robots[j]
+                k, i = (int(x) for x in close[0])
+                a, b = robots[i], robots[j0 + k]
                 raise error(
-                    f"robots {a.id!r} and {b.id!r} have their {end}s {float(d[i]):.6g} m apart, closer "
-                    f"than their separation {float(need[i]):.6g} m",
+                    f"robots {a.id!r} and {b.id!r} have their {end}s {float(d[k, i]):.6g} m apart, closer "
+                    f"than their separation {float(need[k, i]):.6g} m",
                     robot_id=b.id,
                     obstacle_id=a.id,
                     point=getattr(b, end),
-                    field=f"robots[{j}].{end}",
+                    field=f"robots[{j0 + k}].{end}",
                 )
 
 
@@ -257,14 +267,21 @@ def _initial_order(fleet: Fleet) -> tuple[int, ...]:
 
 
 def _rows(plan: Plan) -> Array:
-    """A plan's waypoints as a trajectory's rows: times strictly increasing from 0."""
-    out: list[list[float]] = []
-    for x, y, t in np.asarray(plan.waypoints, dtype=np.float64).tolist():
-        if out and not t > out[-1][2]:
-            out[-1] = [x, y, out[-1][2]]  # a repeated instant: the later row says where it is
-        else:
-            out.append([x, y, t])
-    rows = np.array(out, dtype=np.float64).reshape(-1, 3)
+    """A plan's waypoints as a trajectory's rows: times strictly increasing from 0.
+
+    A row whose time is not after the last kept row's (a repeated instant) is not kept; the row
+    before the next kept one says where the robot is then. The kept rows are the records of the
+    running maximum of the times.
+
+    >>> rows = [[0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [2.0, 1.0, 2.0]]
+    >>> _rows(Plan(np.array(rows), (), "visibility", "exact")).tolist()
+    [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2.0, 1.0, 2.0]]
+    """
+    w = np.asarray(plan.waypoints, dtype=np.float64).reshape(-1, 3)
+    t = w[:, 2]
+    keep = np.flatnonzero(np.concatenate([[True], t[1:] > np.maximum.accumulate(t)[:-1]]))
+    last = np.append(keep[1:] - 1, len(w) - 1)
+    rows = np.column_stack([w[last, :2], t[keep]])
     rows[0, 2] = 0.0
     return rows
 
@@ -286,24 +303,28 @@ def simplify_rows(rows: Array, tol: float) -> Array:
     n = len(rows)
     if n <= 2 or tol <= 0.0:
         return rows
-    keep = np.zeros(n, dtype=bool)
-    keep[[0, -1]] = True
+    # Plain floats: a plan has tens of rows, where each numpy call would cost more than its work.
+    xs, ys, ts = rows[:, 0].tolist(), rows[:, 1].tolist(), rows[:, 2].tolist()
+    keep = [False] * n
+    keep[0] = keep[-1] = True
     stack = [(0, n - 1)]
     while stack:
         i, j = stack.pop()
         if j - i < 2:
             continue
-        a, b = rows[i], rows[j]
-        inner = rows[i + 1 : j]
-        f = ((inner[:, 2] - a[2]) / (b[2] - a[2]))[:, None]
-        off = inner[:, :2] - (a[:2] + f * (b[:2] - a[:2]))
-        dev = np.hypot(off[:, 0], off[:, 1])
-        k = int(np.argmax(dev))
-        if dev[k] > tol:
-            m = i + 1 + k
+        ax, ay, at = xs[i], ys[i], ts[i]
+        dx, dy, dt = xs[j] - ax, ys[j] - ay, ts[j] - at
+        worst, m = -1.0, -1  # the first row of the largest deviation
+        for k in range(i + 1, j):
+            f = (ts[k] - at) / dt
+            dev = math.hypot(xs[k] - (ax + f * dx), ys[k] - (ay + f * dy))
+            if dev > worst:
+                worst, m = dev, k
+        if worst > tol:
             keep[m] = True
             stack += [(i, m), (m, j)]
-    return rows[keep]
+    kept: Array = rows[np.array(keep)]
+    return kept
 
 
 def _disc(other: FleetRobot, rows: Array, viewer: Robot, *, simplify: bool = True) -> Obstacle:
@@ -324,19 +345,28 @@ def _disc(other: FleetRobot, rows: Array, viewer: Robot, *, simplify: bool = Tru
 def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list[FleetRobot]:
     """The robots of ``after`` whose start ``plan``'s path comes closer to than their separation
     from ``r`` — except those whose start is at ``r``'s goal (they have to leave first)."""
-    way = np.asarray(plan.waypoints, dtype=np.float64)[:, :2]
-    starts = np.array([j.start for j in after], dtype=np.float64)
-    need = np.array([separation(j.robot, r.robot) for j in after])
-    # only starts within the path's bounding box (grown by their separation) can be near it
-    lo, hi = way.min(axis=0), way.max(axis=0)
-    box = np.all((starts >= lo - need[:, None]) & (starts <= hi + need[:, None]), axis=1)
-    at_goal = np.hypot(*(starts - np.asarray(r.goal, dtype=np.float64)).T) < need + TOUCH_TOL
-    idx = np.flatnonzero(box & ~at_goal)
-    if not len(idx):
+    if not after:
         return []
+    way = np.asarray(plan.waypoints, dtype=np.float64)[:, :2]
+    (x0, y0), (x1, y1) = way.min(axis=0).tolist(), way.max(axis=0).tolist()
+    gx, gy = r.goal
+    # Only starts within the path's bounding box (grown by their separation) can be near it; a
+    # fleet asks this of every robot, of a few at most, so the filter is plain floats.
+    near: list[FleetRobot] = []
+    need: list[float] = []
+    for j in after:
+        d = separation(j.robot, r.robot)
+        sx, sy = j.start
+        in_box = x0 - d <= sx <= x1 + d and y0 - d <= sy <= y1 + d
+        if in_box and math.hypot(sx - gx, sy - gy) >= d + TOUCH_TOL:
+            near.append(j)
+            need.append(d)
+    if not near:
+        return []
+    starts = np.array([j.start for j in near], dtype=np.float64)
     a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
-    d = point_segment_distance(starts[idx, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
-    return [after[int(i)] for i in idx[d < need[idx]]]
+    dist = point_segment_distance(starts[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
+    return [j for j, dj, nj in zip(near, dist.tolist(), need, strict=True) if dj < nj]
 
 
 def _standing(other: FleetRobot) -> Array:
@@ -511,7 +541,7 @@ class _Planner:
         self.envelope = envelope
         self._solo: dict[str, Plan] = {}
         self._discs: dict[tuple[int, float], Obstacle] = {}
-        self._rows: dict[int, tuple[Plan, Array]] = {}
+        self._rows: dict[int, tuple[Plan, Array, tuple[float, float, float, float]]] = {}
         self.calls = 0
 
     def plan(self, r: FleetRobot, env: Environment, robots_left: int) -> Plan:
@@ -548,10 +578,36 @@ class _Planner:
     def rows(self, plan: Plan) -> Array:
         """``plan``'s rows as a trajectory (:func:`_rows`), made once per plan: every later robot
         asks for the rows of every earlier one."""
+        return self._rows_and_box(plan)[1]
+
+    def box(self, plan: Plan) -> tuple[float, float, float, float]:
+        """The bounding box ``x0, y0, x1, y1`` of ``plan``'s positions, made once per plan."""
+        return self._rows_and_box(plan)[2]
+
+    def _rows_and_box(self, plan: Plan) -> tuple[Plan, Array, tuple[float, float, float, float]]:
         got = self._rows.get(id(plan))
         if got is None or got[0] is not plan:
-            got = self._rows[id(plan)] = (plan, _rows(plan))
-        return got[1]
+            rows = _rows(plan)
+            (x0, y0), (x1, y1) = rows[:, :2].min(axis=0).tolist(), rows[:, :2].max(axis=0).tolist()
+            got = self._rows[id(plan)] = (plan, rows, (x0, y0, x1, y1))
+        return got
+
+    def passing(
+        self, point: Point, r: FleetRobot, before: Sequence[tuple[FleetRobot, Plan]]
+    ) -> tuple[list[Array], list[float]]:
+        """The rows of the plans of ``before`` whose box comes within their separation from ``r``
+        of ``point`` (only they can pass it), and those separations less the touching tolerance:
+        what :func:`latest_visit` takes."""
+        px, py = point
+        motions: list[Array] = []
+        distances: list[float] = []
+        for h, p in before:
+            d = separation(h.robot, r.robot) - TOUCH_TOL
+            x0, y0, x1, y1 = self.box(p)
+            if x0 - d <= px <= x1 + d and y0 - d <= py <= y1 + d:
+                motions.append(self.rows(p))
+                distances.append(d)
+        return motions, distances
 
     def disc(self, h: FleetRobot, plan: Plan, viewer: Robot) -> Obstacle:
         """Robot ``h`` following ``plan`` as ``viewer`` must avoid it (made once per plan and
@@ -575,17 +631,30 @@ class _Planner:
         First among the earlier robots alone; if that plan comes within the separation of a later
         robot's start (other than one at ``r``'s goal, which must leave first), again with those
         standing there, and the first plan only where that fails (they must then leave in time).
+
+        A plan near a start mostly follows ``r``'s shortest path there, so the starts that path
+        comes near are tried standing first: a plan among them that comes near no other start is
+        taken, and the robot is planned once instead of twice (three robots of the paper's
+        10-robot fleet). Otherwise the steps above are taken.
         """
         fleet = self.fleet
         base = fleet.obstacles + tuple(self.disc(h, p, r.robot) for h, p in before)
         env = dataclasses.replace(fleet.environment(r), obstacles=base)
         left = 1 + len(after)
-        got = self._try(r, env, left, attempts)
-        if got is not None and after:
-            near = _starts_near(r, got, after)
+        got: Plan | None = None
+        guess = _starts_near(r, self.solo(r), after) if after else []
+        if guess:
+            got = self._try(r, self._with_standing(env, r, guess), left, attempts)
+            if got is not None and _starts_near(r, got, [j for j in after if j not in guess]):
+                got = None  # it went another way, near other starts
+        if got is None:
+            if not before and r.id in self._solo:
+                got = self._solo[r.id]  # nothing else in its way: its plan alone
+            else:
+                got = self._try(r, env, left, attempts)
+            near = _starts_near(r, got, after) if got is not None else []
             if near:
-                standing = tuple(_disc(j, _standing(j), r.robot) for j in near)
-                kept = self._try(r, dataclasses.replace(env, obstacles=base + standing), left, attempts)
+                kept = self._try(r, self._with_standing(env, r, near), left, attempts)
                 attempts.through = kept is None
                 got = kept or got
         if got is None and before:
@@ -594,18 +663,22 @@ class _Planner:
             return None
         # The single-robot planner does not judge what happens after arrival; a fleet does: a
         # robot parked at its goal must not be in the way of an earlier robot passing it later.
-        goal = np.asarray(r.goal, dtype=np.float64)
-        park = latest_visit(
-            [self.rows(p) for _, p in before],
-            goal,
-            [separation(h.robot, r.robot) - TOUCH_TOL for h, _ in before],
-        )
+        motions, distances = self.passing(r.goal, r, before)
+        park = latest_visit(motions, np.asarray(r.goal, dtype=np.float64), distances)
         if got.duration >= park:
             return got
         if math.isinf(park):  # an earlier robot parks at this goal: never free (check_fleet forbids it)
             return None
         attempts.late = True
         return self.via_refuge(r, before, base, left, attempts, not_before=park)
+
+    @staticmethod
+    def _with_standing(env: Environment, r: FleetRobot, robots: Sequence[FleetRobot]) -> Environment:
+        """``env`` with ``robots`` standing at their starts for good, as ``r`` must avoid them."""
+        if not robots:
+            return env
+        standing = tuple(_disc(j, _standing(j), r.robot) for j in robots)
+        return dataclasses.replace(env, obstacles=env.obstacles + standing)
 
     def _try(self, r: FleetRobot, env: Environment, left: int, attempts: _Attempts) -> Plan | None:
         try:
