@@ -251,6 +251,28 @@ NB_MODULE(_kernel, m) {
             },
             "x"_a, "y"_a, "cap"_a, "Distance from (x, y) to the nearest obstacle, at most cap.")
         .def(
+            "standing_points",
+            [](const detour::StaticMap& s, double step) {
+                if (!(step > 0)) throw std::invalid_argument("step must be positive");
+                detour::StandingPoints sp;
+                {
+                    nb::gil_scoped_release release;
+                    sp = detour::standing_points(s, step);
+                }
+                auto flat = [](const std::vector<V2>& v) {
+                    std::vector<double> f;
+                    f.reserve(2 * v.size());
+                    for (V2 p : v) f.insert(f.end(), {p.x, p.y});
+                    return f;
+                };
+                size_t n = sp.p.size();
+                return nb::make_tuple(owned(flat(sp.p), {n, 2}), owned(flat(sp.ein), {n, 2}), owned(flat(sp.eout), {n, 2}));
+            },
+            "step"_a,
+            "The free standing points (n, 2) and the directions (n, 2) of the circumscribing polyline's incoming "
+            "and outgoing sides at each: every node circle's arc circumscribed in steps of at most `step` radians "
+            "(a point robot's corner: the corner).")
+        .def(
             "timed_search",
             [](const detour::StaticMap& s, const detour::Movers& mv, const Points& pts, const Points& ein,
                const Points& eout, double sx, double sy, double gx, double gy, const Points& path, double margin, double speed,

@@ -335,6 +335,32 @@ struct State {
 
 }  // namespace
 
+StandingPoints standing_points(const StaticMap& map, double step) {
+    StandingPoints out;
+    Scratch scratch;
+    auto keep = [&](V2 p, V2 ein, V2 eout) {
+        if (map.point_free(p, scratch)) out.p.push_back(p), out.ein.push_back(ein), out.eout.push_back(eout);
+    };
+    for (const Node& nd : map.nodes())
+        if (nd.rho == 0) keep(nd.c, nd.ein, nd.eout);
+    for (const Node& nd : map.nodes()) {
+        if (nd.rho == 0) continue;
+        double width = nd.full ? kTwoPi : nd.turn;
+        double steps = std::max(1.0, std::ceil(width / step - 1e-12));
+        double delta = width / steps, half = 0.5 * delta;
+        // The arc starts at the outward normal of the incoming edge (its right-hand normal); the
+        // polyline's corners lie a little beyond the circle, so that standing there is free.
+        double start = nd.full ? 0.0 : std::atan2(-nd.ein.x, nd.ein.y);
+        double far = nd.rho / std::cos(half) * (1 + 1e-9) + 1e-12;
+        for (double j = 0; j < steps; ++j) {
+            double angle = start + (j + 0.5) * delta;
+            keep({nd.c.x + far * std::cos(angle), nd.c.y + far * std::sin(angle)},
+                 {-std::sin(angle - half), std::cos(angle - half)}, {-std::sin(angle + half), std::cos(angle + half)});
+        }
+    }
+    return out;
+}
+
 TimedSearchResult timed_search(const StaticMap& map, const StandingPoints& standing, const Movers& movers,
                                const TimedSearchInput& in, Deadline& deadline) {
     TimedSearchResult res;

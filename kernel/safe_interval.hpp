@@ -26,6 +26,12 @@ struct StandingPoints {
     std::vector<V2> p, ein, eout;  // point, and the directions of the polyline's sides there
 };
 
+// The map's standing points: each node circle's arc circumscribed in steps of at most `step`
+// radians, at the middle of each step, with the directions of the polyline's sides there (a
+// point robot's corner: the corner and its edges); the corners first, then the arcs, node by
+// node; only those free of the static obstacles (point_free).
+StandingPoints standing_points(const StaticMap& map, double step);
+
 struct TimedSearchInput {
     V2 start, goal;
     double speed, tol;

@@ -76,6 +76,13 @@ class StaticMap:
         directions from angle -pi, a length no free tangent leaving the circle in that sector exceeds.
         """
 
+    def standing_points(self, step: float) -> tuple[F64, F64, F64]:
+        """
+        The free standing points (n, 2) and the directions (n, 2) of the circumscribing polyline's
+        incoming and outgoing sides at each: every node circle's arc circumscribed in steps of at
+        most `step` radians (a point robot's corner: the corner).
+        """
+
     def points_free(self, p: Points) -> NDArray[numpy.uint8]:
         """Is each point outside every forbidden region and inside the workspace?"""
 

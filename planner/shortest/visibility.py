@@ -177,9 +177,8 @@ class StaticMap:
             with self._lock:
                 got = self._standing
                 if got is None:
-                    pts, ein, eout = _standing_points(self._kernel)
-                    free = self._kernel.points_free(pts).astype(bool) if len(pts) else np.zeros(0, bool)
-                    got = (as_points(pts[free] + self._origin), _frozen(ein[free]), _frozen(eout[free]))
+                    pts, ein, eout = self._kernel.standing_points(STANDING_STEP)
+                    got = (as_points(pts + self._origin), _frozen(ein), _frozen(eout))
                     self._standing = got
         return got
 
@@ -320,40 +319,6 @@ def _frozen(a: Array) -> Array:
     return out
 
 
-def _standing_points(kernel: Any) -> tuple[Array, Array, Array]:
-    """Each node circle's arc circumscribed in steps of at most :data:`STANDING_STEP`, with the
-    directions of the polyline's sides at each point (a point robot's corner: the corner)."""
-    centres, rho, ein, eout, turn, full = (np.asarray(a) for a in kernel.nodes())
-    pts: list[Array] = []
-    e_in: list[Array] = []
-    e_out: list[Array] = []
-    corners = rho == 0
-    if corners.any():
-        pts.append(centres[corners])
-        e_in.append(ein[corners])
-        e_out.append(eout[corners])
-    round_ = np.flatnonzero(~corners)
-    if len(round_):
-        width = np.where(full[round_] != 0, 2 * math.pi, turn[round_])
-        steps = np.maximum(1, np.ceil(width / STANDING_STEP - 1e-12)).astype(np.int64)
-        delta = width / steps
-        owner = np.repeat(np.arange(len(round_)), steps)
-        j = np.arange(len(owner)) - np.repeat(np.cumsum(steps) - steps, steps)
-        node = round_[owner]
-        # The arc starts at the outward normal of the incoming edge (its right-hand normal).
-        start = np.where(full[node] != 0, 0.0, np.arctan2(-ein[node, 0], ein[node, 1]))
-        angle = start + (j + 0.5) * delta[owner]
-        far = rho[node] / np.cos(0.5 * delta[owner]) * (1 + 1e-9) + 1e-12
-        pts.append(centres[node] + far[:, None] * np.column_stack((np.cos(angle), np.sin(angle))))
-        half = 0.5 * delta[owner]
-        for sign, out in ((-1.0, e_in), (1.0, e_out)):
-            a = angle + sign * half
-            out.append(np.column_stack((-np.sin(a), np.cos(a))))
-    if not pts:
-        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
-    return np.vstack(pts), np.vstack(e_in), np.vstack(e_out)
-
-
 def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[float, Array]:
     """The scene's tolerance and centre (of the bounding box of its shapes and workspace).
 
@@ -361,26 +326,26 @@ def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[
     side), not of its largest coordinate: coordinates reach the kernel relative to the centre, so
     a small scene far from the origin keeps a tolerance relative to its own features.
     """
-    # All vertices in one array, all discs in another: one reduction each, not one per shape.
-    lo: list[Array] = []
-    hi: list[Array] = []
+    # All vertices in one array, all discs in another: one reduction each, not one per shape;
+    # the few boxes that gives are combined as floats (a fleet prepares a map per robot size).
+    boxes: list[tuple[float, float, float, float]] = []
     vertices = [sh.vertices for sh in shapes if not isinstance(sh, Circle)]
     if vertices:
         v = np.concatenate(vertices)
-        lo.append(v.min(axis=0))
-        hi.append(v.max(axis=0))
+        (vx0, vy0), (vx1, vy1) = v.min(axis=0).tolist(), v.max(axis=0).tolist()
+        boxes.append((vx0, vy0, vx1, vy1))
     discs = [sh for sh in shapes if isinstance(sh, Circle)]
     if discs:
         c = np.array([d.center for d in discs], dtype=np.float64)
         r = np.array([d.radius for d in discs], dtype=np.float64)[:, None]
-        lo.append((c - r).min(axis=0))
-        hi.append((c + r).max(axis=0))
+        (cx0, cy0), (cx1, cy1) = (c - r).min(axis=0).tolist(), (c + r).max(axis=0).tolist()
+        boxes.append((cx0, cy0, cx1, cy1))
     if workspace is not None:
-        lo.append(np.array([workspace.min_x, workspace.min_y]))
-        hi.append(np.array([workspace.max_x, workspace.max_y]))
-    if not lo:
+        boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
+    if not boxes:
         return tolerance(1.0), np.zeros(2)
-    (x0, y0), (x1, y1) = np.min(lo, axis=0).tolist(), np.max(hi, axis=0).tolist()
+    x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
+    x1, y1 = max(b[2] for b in boxes), max(b[3] for b in boxes)
     return tolerance(max(x1 - x0, y1 - y0)), np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
 
 
