@@ -15,6 +15,8 @@ from __future__ import annotations
 import dataclasses
 import time
 
+import numpy as np
+
 from .budget import Budget
 from .checks import StaticShapes, check_environment
 from .errors import (
@@ -29,7 +31,7 @@ from .errors import (
 from .fleet.prioritised import Fleet, FleetPlan, FleetRobot, check_fleet, plan_fleet
 from .fleet.verify import FleetConflict, FleetMember, FleetReport, verify_fleet
 from .frame import error_to_global, frame_origin, plan_to_global, to_local
-from .geometry import TOUCH_TOL
+from .geometry import TOUCH_TOL, Array
 from .model import (
     Alternative,
     Circle,
@@ -158,6 +160,15 @@ def _ends_clear(env: Environment, prepared: Prepared | None) -> bool:
     return all(m.clear_of_obstacles(p) for p in local)
 
 
+def _local_path(plan: Plan, origin: tuple[float, float], local: Environment) -> tuple[Array, dict[str, int]]:
+    """A static plan's path in the local frame of ``local`` (its ends exactly ``local``'s), and
+    the stats of the search that found it."""
+    path = np.asarray(plan.waypoints, dtype=np.float64)[:, :2] - np.asarray(origin, dtype=np.float64)
+    path[0], path[-1] = local.start, local.goal
+    path.setflags(write=False)
+    return path, dict(plan.stats)
+
+
 def _names(algorithm: str, envelope: str | None) -> tuple[str, str]:
     if algorithm not in ALGORITHMS:
         raise InvalidEnvironment(
@@ -224,6 +235,7 @@ def plan(
     time_budget: float | None = 1.0,
     prepared: Prepared | None = None,
     check: bool = True,
+    static_plan: Plan | None = None,
 ) -> Plan:
     """Plan a collision-free, timed path from ``env.start`` to ``env.goal``.
 
@@ -247,6 +259,11 @@ def plan(
         (its topology, start and goal), which is then not repeated. :func:`plan_fleet` checks a
         fleet once and plans each robot many times among discs it builds itself; the check of a
         large map costs more than a plan.
+    static_plan:
+        What this function returned for ``env`` without its moving obstacles, on the same
+        ``prepared`` map (the caller vouches): the visibility planner then times its path instead
+        of searching for the shortest path again. :func:`plan_fleet` plans each robot alone first
+        and then among the others; on a 1,000-obstacle map the search is most of a plan.
 
     Returns
     -------
@@ -287,7 +304,12 @@ def plan(
             from .timing.sipp import plan_visibility
 
             assert static_map is None or isinstance(static_map, StaticMap)
-            result = plan_visibility(local, envelope=envelope, budget=budget, static_map=static_map)
+            path = None
+            if static_plan is not None and static_map is not None and local.start != local.goal:
+                path = _local_path(static_plan, origin, local)
+            result = plan_visibility(
+                local, envelope=envelope, budget=budget, static_map=static_map, static_path=path
+            )
     except PlannerError as exc:
         error_to_global(exc, origin)
         raise

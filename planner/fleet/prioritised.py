@@ -540,6 +540,7 @@ class _Planner:
         self.algorithm = algorithm
         self.envelope = envelope
         self._solo: dict[str, Plan] = {}
+        self._static_obstacles = not any(o.is_moving for o in fleet.obstacles)
         self._discs: dict[tuple[int, float], Obstacle] = {}
         self._rows: dict[int, tuple[Plan, Array, tuple[float, float, float, float]]] = {}
         self.calls = 0
@@ -558,6 +559,10 @@ class _Planner:
             raise BudgetExceeded("the fleet's time budget ran out")
         share = None if math.isinf(left) else max(left / max(robots_left, 1), 1e-3)
         self.calls += 1
+        # Between its own start and goal, the robot's plan alone (when nothing of the fleet's own
+        # obstacles moves: a static plan) has the static path to time.
+        ends = (env.start, env.goal) == (r.start, r.goal)
+        alone = self._solo.get(r.id) if ends and self._static_obstacles else None
         return plan(
             env,
             algorithm=self.algorithm,
@@ -565,6 +570,7 @@ class _Planner:
             time_budget=share,
             prepared=self.maps[(r.robot.radius, r.robot.clearance)],
             check=False,
+            static_plan=alone,
         )
 
     def solo(self, r: FleetRobot) -> Plan:

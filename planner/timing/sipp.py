@@ -219,13 +219,16 @@ def plan_visibility(
     envelope: str = "exact",
     budget: Budget | None = None,
     static_map: StaticMap | None = None,
+    static_path: tuple[Array, dict[str, int]] | None = None,
 ) -> Plan:
     """Plan with the visibility planner: the shortest static path, timed if obstacles move.
 
     A static environment's plan drives the shortest path at robot speed without waits
     (``lower_bound`` = its duration). With moving obstacles the prepared map and the path go to
     :func:`plan_timed`. ``static_map`` is :func:`~planner.shortest.visibility.prepare` of ``env``'s static
-    obstacles, reused across queries.
+    obstacles, reused across queries; ``static_path`` the path and stats
+    :func:`~planner.shortest.visibility.shortest_path` gave from ``env.start`` to ``env.goal`` on
+    it, when the caller has them (it is not searched for again).
 
     Raises
     ------
@@ -235,7 +238,10 @@ def plan_visibility(
         static_map = prepare(
             env.obstacles, env.robot, envelope=envelope, workspace=env.workspace, budget=budget
         )
-    path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
+    if static_path is None:
+        path, stats = shortest_path(static_map, env.start, env.goal, budget=budget)
+    else:
+        path, stats = static_path[0], dict(static_path[1])
     if env.moving_obstacles:
         budget = budget or Budget(None)
         return plan_timed(env, static_map, path, envelope=envelope, budget=budget, stats=stats)

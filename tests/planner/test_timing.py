@@ -258,3 +258,63 @@ def test_errors_found_in_the_local_frame_name_points_in_the_callers() -> None:
         planner.plan(env, algorithm="direction", time_budget=None)
     if err.value.point is not None:
         assert np.hypot(*(np.asarray(err.value.point) - o)) < 100
+
+
+@pytest.mark.parametrize("name", ["paper-partial", "paper-dynamic", "scale-dyn-100", "edge-moving-parks"])
+def test_a_plan_handed_its_static_plan_times_that_path_without_searching_again(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``planner.plan(..., static_plan=...)`` (what a fleet passes for a robot it planned alone
+    first) gives the very plan the planner finds by itself, and runs no static search for it."""
+    import dataclasses
+
+    import planner
+    import planner.timing.sipp
+    from planner.verify import assert_valid
+    from tests.scenarios import load_environment
+
+    env = load_environment(name)
+    prepared = planner.prepare(env)
+    alone = planner.plan(dataclasses.replace(env, obstacles=env.static_obstacles), prepared=prepared)
+    want = planner.plan(env, prepared=prepared, time_budget=None)
+
+    def no_search(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the static path was searched for again")
+
+    monkeypatch.setattr(planner.timing.sipp, "shortest_path", no_search)
+    got = planner.plan(env, prepared=prepared, time_budget=None, static_plan=alone)
+    assert_valid(env, got)
+    assert np.array_equal(got.waypoints, want.waypoints)
+    assert got.waits == want.waits and got.lower_bound == want.lower_bound
+    # the timing layer's own figures alike (the static search's count what the search that ran
+    # did, and a map's memo makes a later search of the same path cheaper)
+    static = set(alone.stats)
+    assert set(got.stats) == set(want.stats)
+    assert {k: v for k, v in got.stats.items() if k not in static} == {
+        k: v for k, v in want.stats.items() if k not in static
+    }
+
+
+def test_a_static_plan_far_from_the_origin_is_timed_in_the_local_frame() -> None:
+    """The static plan is in the caller's frame; the planner times its path in the map's local
+    frame (at 6e8 m), ends exactly the caller's, and arrives as when it searches by itself."""
+    import dataclasses
+
+    import planner
+    from planner import Workspace
+    from planner.verify import assert_valid
+
+    o = np.array([6e8, 6e8])
+    obstacles = (
+        Obstacle("box", rectangle(tuple(o + [4, -1]), tuple(o + [5, 1]))),
+        Obstacle("m", Circle(o + [7, 3], 0.3), Trajectory.from_velocity((0.0, -1.0), None)),
+    )
+    ws = Workspace(*(o + [-1, -3]), *(o + [11, 5]))
+    env = Environment(Robot(0.2, 0.1, 1.0), tuple(o + [0, 0]), tuple(o + [10, 0]), obstacles, ws)
+    prepared = planner.prepare(env)
+    alone = planner.plan(dataclasses.replace(env, obstacles=env.static_obstacles), prepared=prepared)
+    want = planner.plan(env, prepared=prepared, time_budget=None)
+    got = planner.plan(env, prepared=prepared, time_budget=None, static_plan=alone)
+    assert_valid(env, got)
+    assert tuple(got.waypoints[0, :2]) == env.start and tuple(got.waypoints[-1, :2]) == env.goal
+    assert got.duration == pytest.approx(want.duration, abs=1e-6)
