@@ -326,19 +326,31 @@ def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[
     side), not of its largest coordinate: coordinates reach the kernel relative to the centre, so
     a small scene far from the origin keeps a tolerance relative to its own features.
     """
-    # All vertices in one array, all discs in another: one reduction each, not one per shape;
-    # the few boxes that gives are combined as floats (a fleet prepares a map per robot size).
-    boxes: list[tuple[float, float, float, float]] = []
-    vertices = [sh.vertices for sh in shapes if not isinstance(sh, Circle)]
-    if vertices:
-        v = np.concatenate(vertices)
-        (vx0, vy0), (vx1, vy1) = v.min(axis=0).tolist(), v.max(axis=0).tolist()
-        boxes.append((vx0, vy0, vx1, vy1))
+    return _frame(*_gathered(shapes), workspace)
+
+
+def _gathered(shapes: Sequence[Shape]) -> tuple[list[Array], Array | None, Array, Array]:
+    """The polygons' vertex arrays, all of them in one array (``None`` without polygons), and the
+    discs' centres ``(n, 2)`` and radii ``(n,)``: one array each, not one per shape."""
+    rings = [sh.vertices for sh in shapes if not isinstance(sh, Circle)]
     discs = [sh for sh in shapes if isinstance(sh, Circle)]
-    if discs:
-        c = np.array([d.center for d in discs], dtype=np.float64)
-        r = np.array([d.radius for d in discs], dtype=np.float64)[:, None]
-        (cx0, cy0), (cx1, cy1) = (c - r).min(axis=0).tolist(), (c + r).max(axis=0).tolist()
+    centres = np.array([d.center for d in discs], dtype=np.float64).reshape(-1, 2)
+    radii = np.array([d.radius for d in discs], dtype=np.float64)
+    return rings, (np.concatenate(rings) if rings else None), centres, radii
+
+
+def _frame(
+    rings: list[Array], vertices: Array | None, centres: Array, radii: Array, workspace: Workspace | None
+) -> tuple[float, Array]:
+    """:func:`_scene_frame` of :func:`_gathered` shapes: one reduction per kind of shape, and
+    the few boxes that gives combined as floats (a fleet prepares a map per robot size)."""
+    boxes: list[tuple[float, float, float, float]] = []
+    if vertices is not None:
+        (vx0, vy0), (vx1, vy1) = vertices.min(axis=0).tolist(), vertices.max(axis=0).tolist()
+        boxes.append((vx0, vy0, vx1, vy1))
+    if len(radii):
+        r = radii[:, None]
+        (cx0, cy0), (cx1, cy1) = (centres - r).min(axis=0).tolist(), (centres + r).max(axis=0).tolist()
         boxes.append((cx0, cy0, cx1, cy1))
     if workspace is not None:
         boxes.append((workspace.min_x, workspace.min_y, workspace.max_x, workspace.max_y))
@@ -399,24 +411,23 @@ def prepare(
     if envelope not in ENVELOPE_KINDS:
         raise InvalidEnvironment(f"unknown envelope {envelope!r}", field="planner.envelope")
     shapes = tuple(o.shape for o in obstacles if not o.is_moving)
-    tol, origin = _scene_frame(shapes, workspace)
+    # The shapes' coordinates gathered once: the scene's frame and the kernel's input.
+    rings, vertices, centres, radii = _gathered(shapes)
+    tol, origin = _frame(rings, vertices, centres, radii, workspace)
     safety = robot.safety
-    polygons: list[Array] = []
-    discs: list[tuple[float, float, float]] = []
-    for sh in shapes:
-        if envelope == "box":
-            polygons.append(box_envelope(sh, safety))
-        elif isinstance(sh, Circle):
-            discs.append((float(sh.center[0] - origin[0]), float(sh.center[1] - origin[1]), sh.radius))
-        else:
-            polygons.append(sh.vertices)
+    if envelope == "box":
+        polygons = [box_envelope(sh, safety) for sh in shapes]
+        verts = np.vstack(polygons) - origin if polygons else np.zeros((0, 2))
+        discs = np.zeros((0, 3))
+    else:
+        polygons = rings
+        verts = vertices - origin if vertices is not None else np.zeros((0, 2))
+        discs = np.column_stack((centres - origin, radii))
     # Below the touching tolerance the robot plans as a point (and on boxes, which already hold
     # the safety distance, always).
     kernel_safety = 0.0 if envelope == "box" or safety < TOUCH_TOL else safety
-    counts = [len(p) for p in polygons]
     offsets = np.zeros(len(polygons) + 1, dtype=np.int32)
-    np.cumsum(counts, out=offsets[1:])
-    verts = np.vstack(polygons) - origin if polygons else np.zeros((0, 2))
+    np.cumsum(np.fromiter((len(p) for p in polygons), dtype=np.int32, count=len(polygons)), out=offsets[1:])
     ws = None
     if workspace is not None:
         ws = (
@@ -429,7 +440,7 @@ def prepare(
         kernel = _kernel.StaticMap.build(
             np.ascontiguousarray(verts, dtype=np.float64),
             offsets,
-            np.asarray(discs, dtype=np.float64).reshape(-1, 3),
+            np.ascontiguousarray(discs, dtype=np.float64),
             kernel_safety,
             tol,
             ws,
@@ -439,7 +450,10 @@ def prepare(
         )
     except _kernel.KernelTimeout:
         raise timed_out(budget) from None
-    extent = max((sh.extent for sh in shapes), default=0.0)
+    # the largest absolute coordinate: each shape's extent, from the gathered arrays
+    extent = float(np.abs(vertices).max()) if vertices is not None else 0.0
+    if len(radii):
+        extent = max(extent, float((np.abs(centres).max(axis=1) + radii).max()))
     if workspace is not None:
         extent = max(
             extent, abs(workspace.min_x), abs(workspace.min_y), abs(workspace.max_x), abs(workspace.max_y)
