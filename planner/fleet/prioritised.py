@@ -641,14 +641,17 @@ class _Planner:
         A plan near a start mostly follows ``r``'s shortest path there, so the starts that path
         comes near are tried standing first: a plan among them that comes near no other start is
         taken, and the robot is planned once instead of twice (three robots of the paper's
-        10-robot fleet). Otherwise the steps above are taken.
+        10-robot fleet). Otherwise the steps above are taken. (Not when the fleet's obstacles
+        move: the plan alone is then a timed plan, as dear as the one it would spare.)
         """
         fleet = self.fleet
         base = fleet.obstacles + tuple(self.disc(h, p, r.robot) for h, p in before)
         env = dataclasses.replace(fleet.environment(r), obstacles=base)
         left = 1 + len(after)
         got: Plan | None = None
-        guess = _starts_near(r, self.solo(r), after) if after else []
+        # (Only when the fleet's own obstacles stand still: the plan alone is then a static one,
+        # a fraction of a plan among the others; among movers it would be one more timed plan.)
+        guess = _starts_near(r, self.solo(r), after) if after and self._static_obstacles else []
         if guess:
             got = self._try(r, self._with_standing(env, r, guess), left, attempts)
             if got is not None and _starts_near(r, got, [j for j in after if j not in guess]):
