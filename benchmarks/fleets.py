@@ -124,7 +124,7 @@ def run_case(case: Case, runs: int, budget: float | None) -> str:
     median = statistics.median(times)
     met = "yes" if median <= case.target_ms else "no"
     return (
-        f"| {case.name} | {n} | {median:.0f} ms ({len(times)} runs) | "
+        f"| {case.name} | {n} | {median:.{1 if median < 100 else 0}f} ms ({len(times)} runs) | "
         f"{result.makespan:.2f} s / {max(bounds):.2f} s | "
         f"{result.sum_of_arrivals:.2f} s / {sum(bounds):.2f} s | "
         f"{result.stats['orders']} / {result.stats['refuges']} | {'ok' if report.ok else 'INVALID'} | "
