@@ -24,8 +24,11 @@ whose goal an earlier robot passes after it would arrive is made to arrive later
 start or at a refuge first (:meth:`_Planner.via_refuge`).
 
 All robots of one size share one prepared static map (:func:`planner.prepare`); the moving discs are
-per query. When a robot finds no plan under an order, the order is repaired: that robot moves to the
-front and the fleet is planned again, for at most ``max_orders`` orders.
+per query. On a large map (:data:`AHEAD_FROM` circles) the robots' plans alone, static searches
+that the kernel runs without the GIL, are made ahead on one helper thread while the robots are
+planned among each other; the helper is gone when :func:`plan_fleet` returns. When a robot
+finds no plan under an order, the order is repaired: that robot moves to the front and the fleet
+is planned again, for at most ``max_orders`` orders.
 
 Guarantee
 ---------
@@ -50,8 +53,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING
@@ -82,6 +87,7 @@ __all__ = [
     "latest_visit",
     "DEFAULT_TIME_BUDGET",
     "MAX_ORDERS",
+    "AHEAD_FROM",
     "REFUGES",
 ]
 
@@ -97,6 +103,12 @@ REFUGES = 3
 SIMPLIFY = 0.02
 """How far (as a fraction of the separation) a robot's disc may follow a simplified plan; the disc
 grows by as much (see :func:`simplify_rows`)."""
+
+AHEAD_FROM = 1_000
+"""Circles of a prepared map from which :func:`plan_fleet` plans the robots alone ahead, on a
+helper thread (:meth:`_Planner.plan_ahead`): the fleet of 50 among 1,000 obstacles (3,515 circles)
+took 300-330 instead of 370-410 ms; on the paper's map (50 circles) and among 100 obstacles (367)
+the helper cost about what it saved, or more."""
 
 _PAIR_BLOCK = 256
 """Later robots whose distances to the earlier ones :func:`check_fleet` measures in one array."""
@@ -540,7 +552,9 @@ class _Planner:
         self.algorithm = algorithm
         self.envelope = envelope
         self._solo: dict[str, Plan] = {}
-        self._static_obstacles = not any(o.is_moving for o in fleet.obstacles)
+        self._ahead: dict[str, Future[Plan]] = {}
+        self._count = threading.Lock()
+        self.static_obstacles = not any(o.is_moving for o in fleet.obstacles)
         self._discs: dict[tuple[int, float], Obstacle] = {}
         self._rows: dict[int, tuple[Plan, Array, tuple[float, float, float, float]]] = {}
         self.calls = 0
@@ -558,11 +572,12 @@ class _Planner:
         if left <= 0.0:
             raise BudgetExceeded("the fleet's time budget ran out")
         share = None if math.isinf(left) else max(left / max(robots_left, 1), 1e-3)
-        self.calls += 1
+        with self._count:  # plan_ahead's thread counts too
+            self.calls += 1
         # Between its own start and goal, the robot's plan alone (when nothing of the fleet's own
         # obstacles moves: a static plan) has the static path to time.
         ends = (env.start, env.goal) == (r.start, r.goal)
-        alone = self._solo.get(r.id) if ends and self._static_obstacles else None
+        alone = self._solo.get(r.id) if ends and self.static_obstacles else None
         return plan(
             env,
             algorithm=self.algorithm,
@@ -578,8 +593,24 @@ class _Planner:
         bound; and the proof, where it fails, that no order can help)."""
         got = self._solo.get(r.id)
         if got is None:
-            got = self._solo[r.id] = self.plan(r, self.fleet.environment(r), 1)
+            ahead = self._ahead.pop(r.id, None)
+            got = ahead.result() if ahead is not None else self._alone(r)
+            self._solo[r.id] = got
         return got
+
+    def plan_ahead(self, robots: Sequence[FleetRobot], pool: Executor) -> None:
+        """Plan ``robots`` alone on ``pool`` (in that order), for :meth:`solo` to take when asked.
+
+        A robot alone on a static map is a static search, which the kernel runs without the GIL:
+        on a helper thread it runs while this one plans the robots among each other (the 50-robot
+        fleet's 50 searches among 1,000 obstacles took 170 of its 430 ms on one thread).
+        """
+        for r in robots:
+            if r.id not in self._solo and r.id not in self._ahead:
+                self._ahead[r.id] = pool.submit(self._alone, r)
+
+    def _alone(self, r: FleetRobot) -> Plan:
+        return self.plan(r, self.fleet.environment(r), 1)
 
     def rows(self, plan: Plan) -> Array:
         """``plan``'s rows as a trajectory (:func:`_rows`), made once per plan: every later robot
@@ -651,7 +682,7 @@ class _Planner:
         got: Plan | None = None
         # (Only when the fleet's own obstacles stand still: the plan alone is then a static one,
         # a fraction of a plan among the others; among movers it would be one more timed plan.)
-        guess = _starts_near(r, self.solo(r), after) if after and self._static_obstacles else []
+        guess = _starts_near(r, self.solo(r), after) if after and self.static_obstacles else []
         if guess:
             got = self._try(r, self._with_standing(env, r, guess), left, attempts)
             if got is not None and _starts_near(r, got, [j for j in after if j not in guess]):
@@ -845,11 +876,30 @@ def plan_fleet(
         check_fleet(fleet)
     budget = Budget(time_budget)
     robots = fleet.robots
-    index = {r.id: i for i, r in enumerate(robots)}
     planner_ = _Planner(
         fleet, budget, _prepare_maps(fleet, budget, prepared, algorithm, envelope), algorithm, envelope
     )
     order = _initial_order(fleet)
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="detour-fleet-alone")
+    try:
+        if planner_.static_obstacles and _long_searches(planner_.maps):
+            planner_.plan_ahead([robots[i] for i in order[:-1]], pool)  # they guess from them
+        return _plan_orders(fleet, planner_, order, max_orders, budget, started)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)  # nothing of this call runs on after it
+
+
+def _long_searches(maps: Mapping[tuple[float, float], Prepared]) -> bool:
+    """Do static searches on these maps take milliseconds: has one :data:`AHEAD_FROM` circles?"""
+    return any(getattr(m.static_map, "node_count", 0) >= AHEAD_FROM for m in maps.values())
+
+
+def _plan_orders(
+    fleet: Fleet, planner_: _Planner, order: tuple[int, ...], max_orders: int, budget: Budget, started: float
+) -> FleetPlan:
+    """:func:`plan_fleet`'s loop over priority orders, from ``order``."""
+    robots = fleet.robots
+    index = {r.id: i for i, r in enumerate(robots)}
     tried: set[tuple[int, ...]] = set()
     stats = {"orders": 0, "refuges": 0, "through_starts": 0, "arrive_later": 0}
     while True:

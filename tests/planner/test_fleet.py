@@ -162,6 +162,54 @@ def test_a_robot_without_a_plan_even_alone_is_no_path_naming_it() -> None:
     assert err.value.robot_id == "shut"
 
 
+def _helper_threads() -> list[str]:
+    import threading
+
+    return [t.name for t in threading.enumerate() if t.name.startswith("detour-fleet")]
+
+
+@pytest.mark.parametrize("name", ["fleet-paper-10", "fleet-scale-100-25", "fleet-swap", "fleet-cross"])
+def test_robots_planned_alone_ahead_on_a_helper_thread_give_the_same_fleet_plan(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a large map (AHEAD_FROM circles) the robots' plans alone are made on a helper thread
+    while the fleet is planned; here every map counts as large. The same plans, to the bit, and
+    no helper left running once plan_fleet has returned."""
+    import planner.fleet.prioritised as prioritised
+
+    fleet = load_fleet(name)
+    want = planner.plan_fleet(fleet, time_budget=None)
+    monkeypatch.setattr(prioritised, "AHEAD_FROM", 0)
+    got = planner.plan_fleet(fleet, time_budget=None)
+    assert_valid_fleet_plan(fleet, got)
+    assert got.order == want.order and dict(got.stats) == dict(want.stats)
+    for r in fleet.robots:
+        assert np.array_equal(got.plans[r.id].waypoints, want.plans[r.id].waypoints)
+    assert _helper_threads() == []
+
+
+def test_a_robot_without_a_plan_alone_found_ahead_is_no_path_naming_it_and_the_helper_stops(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import planner.fleet.prioritised as prioritised
+
+    monkeypatch.setattr(prioritised, "AHEAD_FROM", 0)
+    ring = tuple(
+        Obstacle(f"w{i}", rectangle(lo, hi))
+        for i, (lo, hi) in enumerate(
+            [((7, 7), (9, 7.2)), ((7, 8.8), (9, 9)), ((7, 7), (7.2, 9)), ((8.8, 7), (9, 9))]
+        )
+    )
+    robots = (
+        FleetRobot("shut", R, (1.0, 3.0), (8.0, 8.0)),
+        *(FleetRobot(f"r{i}", R, (1.0 + i, 1.0), (1.0 + i, 5.0)) for i in range(1, 5)),
+    )
+    with pytest.raises(planner.NoPath) as err:
+        planner.plan_fleet(Fleet(robots, ring, Workspace(0, 0, 10, 10)))
+    assert err.value.robot_id == "shut"
+    assert _helper_threads() == []
+
+
 def test_a_budget_that_runs_out_is_a_timeout_naming_the_robot_not_no_path() -> None:
     fleet = load_fleet("fleet-scale-100-25")
     with pytest.raises(planner.BudgetExceeded) as err:
