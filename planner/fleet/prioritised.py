@@ -880,10 +880,11 @@ def plan_fleet(
         fleet, budget, _prepare_maps(fleet, budget, prepared, algorithm, envelope), algorithm, envelope
     )
     order = _initial_order(fleet)
+    if not (planner_.static_obstacles and _long_searches(planner_.maps)):
+        return _plan_orders(fleet, planner_, order, max_orders, budget, started)
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="detour-fleet-alone")
     try:
-        if planner_.static_obstacles and _long_searches(planner_.maps):
-            planner_.plan_ahead([robots[i] for i in order[:-1]], pool)  # they guess from them
+        planner_.plan_ahead([robots[i] for i in order[:-1]], pool)  # the robots that guess from them
         return _plan_orders(fleet, planner_, order, max_orders, budget, started)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)  # nothing of this call runs on after it
