@@ -326,7 +326,8 @@ def _scene_frame(shapes: Sequence[Shape], workspace: Workspace | None) -> tuple[
     side), not of its largest coordinate: coordinates reach the kernel relative to the centre, so
     a small scene far from the origin keeps a tolerance relative to its own features.
     """
-    return _frame(*_gathered(shapes), workspace)
+    _, vertices, centres, radii = _gathered(shapes)
+    return _frame(vertices, centres, radii, workspace)
 
 
 def _gathered(shapes: Sequence[Shape]) -> tuple[list[Array], Array | None, Array, Array]:
@@ -340,7 +341,7 @@ def _gathered(shapes: Sequence[Shape]) -> tuple[list[Array], Array | None, Array
 
 
 def _frame(
-    rings: list[Array], vertices: Array | None, centres: Array, radii: Array, workspace: Workspace | None
+    vertices: Array | None, centres: Array, radii: Array, workspace: Workspace | None
 ) -> tuple[float, Array]:
     """:func:`_scene_frame` of :func:`_gathered` shapes: one reduction per kind of shape, and
     the few boxes that gives combined as floats (a fleet prepares a map per robot size)."""
@@ -413,7 +414,7 @@ def prepare(
     shapes = tuple(o.shape for o in obstacles if not o.is_moving)
     # The shapes' coordinates gathered once: the scene's frame and the kernel's input.
     rings, vertices, centres, radii = _gathered(shapes)
-    tol, origin = _frame(rings, vertices, centres, radii, workspace)
+    tol, origin = _frame(vertices, centres, radii, workspace)
     safety = robot.safety
     if envelope == "box":
         polygons = [box_envelope(sh, safety) for sh in shapes]
