@@ -110,6 +110,9 @@ helper thread (:meth:`_Planner.plan_ahead`): the fleet of 50 among 1,000 obstacl
 took 300-330 instead of 370-410 ms; on the paper's map (50 circles) and among 100 obstacles (367)
 the helper cost about what it saved, or more."""
 
+_NEAR_CELLS = 1 << 20
+"""Robot-obstacle pairs :func:`check_fleet` measures in one array (a few MB)."""
+
 _PAIR_BLOCK = 256
 """Later robots whose distances to the earlier ones :func:`check_fleet` measures in one array."""
 
@@ -222,9 +225,15 @@ def check_fleet(fleet: Fleet) -> None:
     # The obstacles' own rules once, with the first robot; each robot's start, goal and workspace
     # against the obstacles that can be near them (the check of a large map costs more than a plan).
     boxes = np.array([o.shape.bounds for o in fleet.obstacles], dtype=np.float64).reshape(-1, 4)
+    near = _near_ends(robots, boxes)
     for j, r in enumerate(robots):
+        if j == 0:
+            env = fleet.environment(r)
+        else:
+            obstacles = tuple(fleet.obstacles[i] for i in near[j])
+            env = Environment(r.robot, r.start, r.goal, obstacles, fleet.workspace)
         try:
-            check_environment(fleet.environment(r) if j == 0 else _near_ends(fleet, r, boxes))
+            check_environment(env)
         except PlannerError as exc:
             raise _tag(exc, j, r) from None
     # Every pair, the later robot j against each earlier i, in blocks of later robots (a block's
@@ -253,18 +262,24 @@ def check_fleet(fleet: Fleet) -> None:
                 )
 
 
-def _near_ends(fleet: Fleet, r: FleetRobot, boxes: Array) -> Environment:
-    """``r`` among the obstacles whose bounding box (at time 0; ``boxes`` ``(n, 4)``) comes within
-    its ``radius + clearance`` (and a margin) of its start or goal: the only ones that can block
-    them."""
-    reach = r.robot.safety + 2.0 * TOUCH_TOL
-    near = np.zeros(len(boxes), dtype=bool)
-    for x, y in (r.start, r.goal):
-        dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 2]), 0.0)
-        dy = np.maximum(np.maximum(boxes[:, 1] - y, y - boxes[:, 3]), 0.0)
-        near |= np.hypot(dx, dy) <= reach
-    obstacles = tuple(fleet.obstacles[i] for i in np.flatnonzero(near))
-    return Environment(r.robot, r.start, r.goal, obstacles, fleet.workspace)
+def _near_ends(robots: Sequence[FleetRobot], boxes: Array) -> list[list[int]]:
+    """For each robot, the obstacles whose bounding box (at time 0; ``boxes`` ``(n, 4)``) comes
+    within its ``radius + clearance`` (and a margin) of its start or goal: the only ones that can
+    block them. All robots at once, in blocks of about :data:`_NEAR_CELLS` robot-obstacle pairs."""
+    out: list[list[int]] = []
+    block = max(1, _NEAR_CELLS // max(len(boxes), 1))
+    for j0 in range(0, len(robots), block):
+        some = robots[j0 : j0 + block]
+        reach = np.array([r.robot.safety for r in some], dtype=np.float64)[:, None] + 2.0 * TOUCH_TOL
+        near = np.zeros((len(some), len(boxes)), dtype=bool)
+        for end in ("start", "goal"):
+            p = np.array([getattr(r, end) for r in some], dtype=np.float64)
+            x, y = p[:, :1], p[:, 1:]
+            dx = np.maximum(np.maximum(boxes[None, :, 0] - x, x - boxes[None, :, 2]), 0.0)
+            dy = np.maximum(np.maximum(boxes[None, :, 1] - y, y - boxes[None, :, 3]), 0.0)
+            near |= np.hypot(dx, dy) <= reach
+        out += [np.flatnonzero(row).tolist() for row in near]
+    return out
 
 
 def _initial_order(fleet: Fleet) -> tuple[int, ...]:
