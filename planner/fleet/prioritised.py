@@ -376,6 +376,7 @@ def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list
         return []
     way = np.asarray(plan.waypoints, dtype=np.float64)[:, :2]
     (x0, y0), (x1, y1) = way.min(axis=0).tolist(), way.max(axis=0).tolist()
+    box = (x0, y0, x1, y1)
     gx, gy = r.goal
     # Only starts within the path's bounding box (grown by their separation) can be near it; a
     # fleet asks this of every robot, of a few at most, so the filter is plain floats.
@@ -384,8 +385,7 @@ def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list
     for j in after:
         d = separation(j.robot, r.robot)
         sx, sy = j.start
-        in_box = x0 - d <= sx <= x1 + d and y0 - d <= sy <= y1 + d
-        if in_box and math.hypot(sx - gx, sy - gy) >= d + TOUCH_TOL:
+        if _near_box(box, sx, sy, d) and math.hypot(sx - gx, sy - gy) >= d + TOUCH_TOL:
             near.append(j)
             need.append(d)
     if not near:
@@ -394,6 +394,13 @@ def _starts_near(r: FleetRobot, plan: Plan, after: Sequence[FleetRobot]) -> list
     a, b = (way[:-1], way[1:]) if len(way) > 1 else (way, way)
     dist = point_segment_distance(starts[:, None, :], a[None, :, :], b[None, :, :]).min(axis=1)
     return [j for j, dj, nj in zip(near, dist.tolist(), need, strict=True) if dj < nj]
+
+
+def _near_box(box: tuple[float, float, float, float], x: float, y: float, d: float) -> bool:
+    """Is ``(x, y)`` in ``box`` (``x0, y0, x1, y1``) grown by ``d``: can it be within ``d`` of
+    something inside the box?"""
+    x0, y0, x1, y1 = box
+    return x0 - d <= x <= x1 + d and y0 - d <= y <= y1 + d
 
 
 def _standing(other: FleetRobot) -> Array:
@@ -655,8 +662,7 @@ class _Planner:
         distances: list[float] = []
         for h, p in before:
             d = separation(h.robot, r.robot) - TOUCH_TOL
-            x0, y0, x1, y1 = self.box(p)
-            if x0 - d <= px <= x1 + d and y0 - d <= py <= y1 + d:
+            if _near_box(self.box(p), px, py, d):
                 motions.append(self.rows(p))
                 distances.append(d)
         return motions, distances
