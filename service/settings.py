@@ -67,7 +67,11 @@ class ZenohSettings(BaseModel):
     prefix: str = Field("detour", min_length=1, description="key expression prefix of the queryables")
     config_file: Path | None = None
     threads: int = Field(
-        2, ge=1, le=64, description="threads that plan Zenoh requests (never Zenoh's own threads)"
+        2,
+        ge=1,
+        le=64,
+        description="threads that plan the Zenoh requests not small enough to answer on Zenoh's own "
+        "threads (see inline_max_obstacles)",
     )
     queue_size: int = Field(
         64, ge=1, le=100_000, description="Zenoh requests waiting for a thread; beyond: 'overloaded'"
@@ -158,7 +162,8 @@ class Settings(BaseSettings):
         ge=0,
         le=1_000,
         description="a static visibility request with at most this many obstacles (16 polygon points "
-        "each on average) plans on the event loop, without a thread hop (0: every plan in the pool)",
+        "each on average) plans where it was received — HTTP's event loop, Zenoh's callback thread — "
+        "without a hop to a planning thread (0: every plan on the planning threads)",
     )
     planning_threads: int = Field(
         4,

@@ -18,17 +18,22 @@ What a replica declares (keys in :mod:`service.zenoh_keys`, prefix ``detour`` by
 
 The replica id is the session's Zenoh id: unique per process, so every uvicorn worker is a replica.
 
-Answers are the documents of HTTP, made by the same pure ``bytes -> bytes`` step
-(:func:`answer`, i.e. :func:`service.core.handle_plan_bytes`): a plan or ``no_path`` is a normal
-reply; every error is ``reply_err`` with HTTP's error document (encoding ``application/json``).
-Normal replies carry the replica id as their attachment (how a client, or a test, sees who answered).
+Answers are the documents of HTTP, made by the same steps (:func:`answer`, i.e.
+:func:`service.core.handle_plan_bytes`, or its two halves ``read_plan`` and ``handle_plan``): a plan
+or ``no_path`` is a normal reply; every error is ``reply_err`` with HTTP's error document (encoding
+``application/json``). Normal replies carry the replica id as their attachment (how a client, or a
+test, sees who answered).
 
-Planning never runs on a Zenoh thread (Zenoh's callbacks must not block): a callback refuses a
-payload beyond the body limit by its length (``too_large``, before copying it), copies any other
-payload into a bounded queue with a non-blocking put and returns; :attr:`ZenohSettings.threads`
-threads drain it. When the queue is full the callback answers ``overloaded`` at once. Zenoh's own
-``FifoChannel`` is not used because a full one blocks the Zenoh thread that pushes into it — the
-stall this design exists to avoid.
+Zenoh's callbacks must not block, so a callback does bounded work only. It refuses a payload
+beyond the body limit by its length (``too_large``, before copying it). A payload of at most 64 KiB
+it reads, and a *small* request — what HTTP plans on its event loop (:func:`service.core.plans_inline`:
+a static scene of a few dozen obstacles for the visibility planner, a few milliseconds at most) — it
+plans and answers there and then: the hop to a planning thread and back costs such a request more
+than its plan (p50 round trip 1.28 against 1.51 ms for paper-static, medians of 7 alternating runs).
+Anything else is queued, with what was read of it, by a non-blocking put into a bounded queue that
+:attr:`ZenohSettings.threads` threads drain; when the queue is full the callback answers
+``overloaded`` at once. Zenoh's own ``FifoChannel`` is not used because a full one blocks the Zenoh
+thread that pushes into it — the stall this design exists to avoid.
 """
 
 from __future__ import annotations
@@ -42,6 +47,8 @@ from typing import Any
 
 import pydantic_core
 import zenoh
+
+from schemas.environment import PlanRequest
 
 from . import core, fleet
 from .errors import Overloaded, TooLarge, error_outcome, request_id_of
@@ -71,6 +78,9 @@ STOPPING_MESSAGE = "the server is shutting down; retry on another replica"
 
 _ECHO_LIMIT = 65_536
 """Largest payload parsed on a Zenoh thread to echo its ``request_id`` in a refusal."""
+
+_INLINE_BYTES = 65_536
+"""Largest payload read on a Zenoh thread to see whether it is small enough to plan there."""
 
 _SETTLE_SECONDS = 1.0
 """How long start-up may wait for the network's liveliness tokens."""
@@ -133,6 +143,7 @@ class _Job:
     robot: str | None = None
     fleet: str | None = None  # a fleet published on detour/fleets/<fleet>/request
     is_fleet: bool = False  # a fleet request (query or published), planned by service.fleet
+    request: PlanRequest | None = None  # the payload, already read on Zenoh's thread
 
     @property
     def path(self) -> str:
@@ -282,7 +293,7 @@ class ZenohAdapter:
         """Requests queued for a planning thread (approximate, for tests and metrics)."""
         return self._queue.qsize()
 
-    # --- on Zenoh's threads: copy, queue, return ------------------------------------------------
+    # --- on Zenoh's threads: answer what is small, queue the rest -------------------------------
 
     def _on_query(self, reply_key: str, *, is_fleet: bool = False) -> Callable[[zenoh.Query], None]:
         def on_query(query: zenoh.Query) -> None:
@@ -292,7 +303,11 @@ class ZenohAdapter:
                 self._send(_Job(b"", query, reply_key), too_large(size, self.settings.max_body_bytes))
                 return
             data = payload.to_bytes() if payload is not None else b""
-            self._submit(_Job(data, query, reply_key, is_fleet=is_fleet))
+            job = _Job(data, query, reply_key, is_fleet=is_fleet)
+            if is_fleet:
+                self._submit(job)
+            else:
+                self._plan_or_submit(job)
 
         return on_query
 
@@ -318,7 +333,35 @@ class ZenohAdapter:
             if size > self.settings.max_body_bytes:
                 self._send(_Job(b"", robot=robot), too_large(size, self.settings.max_body_bytes))
                 return
-            self._submit(_Job(sample.payload.to_bytes(), robot=robot))
+            self._plan_or_submit(_Job(sample.payload.to_bytes(), robot=robot))
+
+    def _plan_or_submit(self, job: _Job) -> None:
+        """Answer a small request here, on Zenoh's thread; queue anything else.
+
+        Small is what HTTP plans on its event loop (:func:`service.core.plans_inline`): its work
+        is bounded by its size, a few milliseconds at most, and less than the hop to a planning
+        thread and back costs it. A payload is read here only when it is at most
+        ``_INLINE_BYTES`` long (validation is bounded by it); a request read here and found not
+        small is queued with what was read, never read again.
+        """
+        if len(job.payload) > _INLINE_BYTES or self._stopping.is_set() or self._withdrawn:
+            self._submit(job)
+            return
+        try:
+            request = core.read_plan(job.payload, settings=self.settings)
+            if isinstance(request, core.Outcome):
+                outcome = request
+            elif core.plans_inline(request, self.settings):
+                outcome = core.handle_plan(request, settings=self.settings, observer=self.metrics)
+            else:
+                job.request = request
+                self._submit(job)
+                return
+            result = Answer(outcome.status == 200, core.dump_document(outcome.document), outcome.status)
+        except Exception as exc:  # a bug: logged by error_outcome and answered, as on a planning thread
+            status, document = error_outcome(exc)
+            result = Answer(ok=False, body=core.dump_document(document), status=status)
+        self._send(job, result)
 
     def _submit(self, job: _Job) -> None:
         if self._stopping.is_set() or self._withdrawn:
@@ -352,6 +395,9 @@ class ZenohAdapter:
                 result = refusal(job.payload, STOPPING_MESSAGE)
             elif job.is_fleet:
                 result = fleet_answer(job.payload, settings=self.settings, metrics=self.metrics)
+            elif job.request is not None:
+                outcome = core.handle_plan(job.request, settings=self.settings, observer=self.metrics)
+                result = Answer(outcome.status == 200, core.dump_document(outcome.document), outcome.status)
             else:
                 result = answer(job.payload, settings=self.settings, metrics=self.metrics)
         except Exception as exc:  # a bug: logged by error_outcome, answered, and the thread goes on

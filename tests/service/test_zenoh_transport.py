@@ -17,6 +17,8 @@ import zenoh
 from fastapi.testclient import TestClient
 
 import planner
+from schemas.convert import to_environment
+from schemas.environment import PlanRequest
 from schemas.plan import ErrorDocument, PlanDocument, ReadyDocument
 from service.app import create_app
 from service.client import DetourClient
@@ -174,17 +176,19 @@ def test_no_path_is_a_normal_reply(served: tuple[ZenohAdapter, zenoh.Session]) -
 
 
 class Gate:
-    """A planner that waits at a gate (then plans for real), so a test can hold the threads busy."""
+    """A planner that waits at a gate (then plans for real), so a test can hold the threads busy;
+    ``moving_only``: only environments with a moving obstacle wait."""
 
-    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+    def __init__(self, monkeypatch: pytest.MonkeyPatch, *, moving_only: bool = False) -> None:
         self.entered = threading.Semaphore(0)
         self.open = threading.Event()
         real = planner.plan
 
-        def plan(*args: Any, **kwargs: Any) -> Any:
-            self.entered.release()
-            assert self.open.wait(30)
-            return real(*args, **kwargs)
+        def plan(env: planner.Environment, *args: Any, **kwargs: Any) -> Any:
+            if not moving_only or env.moving_obstacles:
+                self.entered.release()
+                assert self.open.wait(30)
+            return real(env, *args, **kwargs)
 
         monkeypatch.setattr(planner, "plan", plan)
 
@@ -198,7 +202,11 @@ def _wait(predicate: Callable[[], bool], timeout: float = 5.0) -> None:
 
 def test_a_full_queue_is_overloaded_at_once_on_both_paths(monkeypatch: pytest.MonkeyPatch) -> None:
     gate = Gate(monkeypatch)
-    with replica(threads=1, queue_size=1) as (adapter, listen), peer(listen) as session:
+    # inline_max_obstacles=0: even the small requests queue (see the next test)
+    with (
+        replica(threads=1, queue_size=1, inline_max_obstacles=0) as (adapter, listen),
+        peer(listen) as session,
+    ):
         replies: list[list[zenoh.Reply]] = []
 
         def query(rid: str) -> threading.Thread:
@@ -239,10 +247,53 @@ def test_a_full_queue_is_overloaded_at_once_on_both_paths(monkeypatch: pytest.Mo
         assert [(d["status"], d["request_id"]) for d in documents] == [("ok", "first"), ("ok", "second")]
 
 
+def test_small_requests_are_answered_on_zenohs_thread_while_every_planning_thread_is_busy(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    gate = Gate(monkeypatch, moving_only=True)
+    with replica(threads=1, queue_size=1) as (adapter, listen), peer(listen) as session:
+        moving = json.dumps({**load_document("paper-dynamic"), "request_id": "moving"}).encode()
+        slow: list[list[zenoh.Reply]] = []
+        thread = threading.Thread(
+            target=lambda: slow.append(list(session.get(KEYS.plan, payload=moving, timeout=30)))
+        )
+        thread.start()
+        assert gate.entered.acquire(timeout=10)  # the one planning thread waits at the gate
+        queued = session.get(KEYS.plan, payload=moving.replace(b'"moving"', b'"queued"'), timeout=30)
+        _wait(lambda: adapter.pending == 1)  # and the one queue slot is taken
+
+        reply = get_one(session, KEYS.plan, json.dumps({**SMALL, "request_id": "small"}).encode())
+        assert reply.ok and reply.document["request_id"] == "small"
+        assert_valid_plan(to_environment(PlanRequest.model_validate(SMALL)), reply.document)
+        invalid = get_one(
+            session, KEYS.plan, json.dumps({**SMALL, "robot": {"radius": -1, "speed": 1}}).encode()
+        )
+        assert not invalid.ok and invalid.document["error"]["code"] == "invalid"
+        plans: list[dict[str, Any]] = []
+        subscriber = session.declare_subscriber(
+            KEYS.robot_plan("r1"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+        )
+        time.sleep(0.2)  # the subscription reaches the replica
+        session.put(KEYS.robot_request("r1"), json.dumps({**SMALL, "request_id": "pub"}), encoding=JSON)
+        _wait(lambda: len(plans) == 1)
+        assert plans[0]["status"] == "ok" and plans[0]["request_id"] == "pub"
+        subscriber.undeclare()
+        assert gate.entered.acquire(blocking=False) is False  # none of them went near the gate
+
+        gate.open.set()
+        thread.join(30)
+        for replies in (slow[0], list(queued)):
+            assert len(replies) == 1 and replies[0].ok is not None
+        assert adapter.pending == 0
+
+
 def test_closing_refuses_what_is_queued(monkeypatch: pytest.MonkeyPatch) -> None:
     gate = Gate(monkeypatch)
     adapter_box: list[ZenohAdapter] = []
-    with replica(threads=1, queue_size=4) as (adapter, listen), peer(listen) as session:
+    with (
+        replica(threads=1, queue_size=4, inline_max_obstacles=0) as (adapter, listen),
+        peer(listen) as session,
+    ):
         adapter_box.append(adapter)
         handlers = [
             session.get(KEYS.plan, payload=json.dumps({**SMALL, "request_id": str(i)}).encode(), timeout=30)
@@ -464,24 +515,31 @@ def test_lone_surrogates_are_422_and_the_threads_go_on() -> None:
         assert adapter.state == "ok"
 
 
-def test_a_bug_in_answering_is_internal_and_the_thread_goes_on(monkeypatch: pytest.MonkeyPatch) -> None:
-    import service.zenoh_adapter as adapter_module
+@pytest.mark.parametrize("inline_max_obstacles", [0, 32], ids=["on a planning thread", "on Zenoh's thread"])
+def test_a_bug_in_answering_is_internal_and_the_replica_goes_on(
+    monkeypatch: pytest.MonkeyPatch, inline_max_obstacles: int
+) -> None:
+    from service import core
 
-    real = adapter_module.answer
+    real = core.handle_plan
     calls = []
 
-    def flaky(payload: bytes, **kwargs: Any) -> Any:
-        calls.append(payload)
+    def flaky(*args: Any, **kwargs: Any) -> Any:
+        calls.append(args)
         if len(calls) <= 2:
             raise RuntimeError("a bug outside the core's own guard")
-        return real(payload, **kwargs)
+        return real(*args, **kwargs)
 
-    monkeypatch.setattr(adapter_module, "answer", flaky)
-    with replica(threads=1) as (adapter, listen), peer(listen) as session:
+    monkeypatch.setattr(core, "handle_plan", flaky)
+    with (
+        replica(threads=1, inline_max_obstacles=inline_max_obstacles) as (adapter, listen),
+        peer(listen) as session,
+    ):
         for _ in range(2):
             reply = get_one(session, KEYS.plan, json.dumps(SMALL).encode())
             assert reply.document == error_body("internal", INTERNAL_MESSAGE)
         assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
+        assert len(calls) == 3 and adapter.state == "ok"
 
 
 class _Fatal(BaseException):
@@ -491,17 +549,15 @@ class _Fatal(BaseException):
 def test_a_replica_whose_threads_died_is_not_ready_and_withdraws_its_token(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import service.zenoh_adapter as adapter_module
-
-    def fatal(payload: bytes, **kwargs: Any) -> Any:
+    def fatal(self: ZenohAdapter, job: Any) -> None:
         raise _Fatal
 
     monkeypatch.setattr(threading, "excepthook", lambda args: None)  # the deaths are the point
-    settings, listen = zenoh_settings(threads=2)
+    settings, listen = zenoh_settings(threads=2, inline_max_obstacles=0)  # SMALL on the threads too
     with TestClient(create_app(settings)) as client, peer(listen) as session:
         assert client.get("/readyz").status_code == 200
         adapter = client.app.state.detour.zenoh  # type: ignore[attr-defined]
-        monkeypatch.setattr(adapter_module, "answer", fatal)
+        monkeypatch.setattr(ZenohAdapter, "_handle", fatal)
         for _ in range(2):  # each kills one thread; the querier gets no reply
             assert list(session.get(KEYS.plan, payload=json.dumps(SMALL).encode(), timeout=1)) == []
         _wait(lambda: adapter.state != "ok")
@@ -527,7 +583,10 @@ def test_an_oversized_payload_is_refused_before_it_is_queued(monkeypatch: pytest
     monkeypatch.setattr(ZenohAdapter, "_submit", submit)
     big = json.dumps({**SMALL, "description": "x" * 5000}).encode()
     expected = error_body("too_large", f"the body has {len(big)} bytes; this server accepts at most 2000")
-    with replica(threads=1, max_body_bytes=2000) as (adapter, listen), peer(listen) as session:
+    with (
+        replica(threads=1, max_body_bytes=2000, inline_max_obstacles=0) as (adapter, listen),
+        peer(listen) as session,
+    ):
         assert get_one(session, KEYS.plan, big) == Reply(False, expected, "application/json", None, None)
         plans: list[dict[str, Any]] = []
         subscriber = session.declare_subscriber(
