@@ -7,11 +7,13 @@ limit, request log, metrics) and CORS where configured. The lifespan warms the p
 starts the Zenoh replica when ``settings.zenoh.enabled`` (:mod:`service.zenoh_adapter`; its state is
 the ``zenoh`` check of ``/readyz``), then reports ready; on shutdown it closes the Zenoh session.
 
-uvicorn builds it with ``factory=True`` (``service.app:create_app``), in each worker process.
+``detour serve`` has uvicorn build it with ``factory=True`` (``service.app:serve_app``, which is
+``create_app`` plus a garbage collector set for a long-running server), in each worker process.
 """
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -48,7 +50,7 @@ from .settings import Settings, get_settings
 from .viewer import router as viewer_router
 from .zenoh_adapter import ZenohAdapter
 
-__all__ = ["create_app", "load_examples", "BUNDLED_EXAMPLES"]
+__all__ = ["create_app", "serve_app", "load_examples", "BUNDLED_EXAMPLES"]
 
 logger = logging.getLogger(__name__)
 
@@ -100,6 +102,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     if state.settings.zenoh.enabled:
         state.zenoh = ZenohAdapter(state.settings, metrics=state.metrics)
         await anyio.to_thread.run_sync(_start_zenoh, state.zenoh, state.readiness)
+    if state.freeze_heap:
+        _freeze_heap()
     try:
         yield
     finally:
@@ -107,6 +111,20 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
             await anyio.to_thread.run_sync(state.zenoh.close)
             state.readiness.checks["zenoh"] = state.zenoh.state
         state.metrics.close()
+
+
+def _freeze_heap() -> None:
+    """Take what is alive after start-up out of the garbage collector's sight (``gc.freeze``).
+
+    A server's start-up state — FastAPI's routes and OpenAPI models, pydantic's validators, numpy,
+    the planners, the Zenoh session — lives as long as the process, yet every full collection
+    walks all of it: under 64 connections on paper-static, each full collection stopped a worker
+    for 55-62 ms (three in 12 s), and every request in flight with it — the p99. Frozen, a full
+    collection walks only what requests have made since. Frozen objects are never collected, so
+    the start-up garbage is collected first: what is frozen is what is alive for good.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _start_zenoh(adapter: ZenohAdapter, readiness: Readiness) -> None:
@@ -155,8 +173,13 @@ def _version() -> str:
         return "0"
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The Detour HTTP service for ``settings`` (default: :func:`service.settings.get_settings`)."""
+def create_app(settings: Settings | None = None, *, freeze_heap: bool = False) -> FastAPI:
+    """The Detour HTTP service for ``settings`` (default: :func:`service.settings.get_settings`).
+
+    ``freeze_heap``: once started, freeze what is alive for good out of the garbage collector's
+    sight (:func:`_freeze_heap`) — for a process that is this server and nothing else
+    (:func:`serve_app`); a test or a program hosting several apps keeps its collector as it is.
+    """
     settings = settings or get_settings()
     metrics = Metrics()
     # /docs (Swagger UI) and /redoc with their scripts and styles served from the fastapi-offline
@@ -167,7 +190,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Path planning for disc robots among static and moving obstacles",
         lifespan=_lifespan,
     )
-    app.state.detour = ServiceState(settings=settings, metrics=metrics)
+    app.state.detour = ServiceState(settings=settings, metrics=metrics, freeze_heap=freeze_heap)
     app.include_router(build_router(load_examples(settings.examples_dir)))
     app.include_router(build_fleet_router(load_examples(settings.examples_dir, fleets=True)))
     app.include_router(viewer_router)
@@ -187,3 +210,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_headers=["Authorization", "Content-Type"],
         )
     return app
+
+
+def serve_app() -> FastAPI:
+    """The app of ``detour serve``'s worker processes: :func:`create_app` with the settings of the
+    environment and ``freeze_heap`` on (uvicorn's ``factory=True`` calls it in each worker)."""
+    return create_app(freeze_heap=True)

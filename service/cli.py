@@ -245,6 +245,19 @@ def _zenoh_environment(args: argparse.Namespace) -> None:
             os.environ[f"DETOUR_ZENOH__{name}"] = str(value.resolve() if isinstance(value, Path) else value)
 
 
+def _balance_accepts() -> None:
+    """Have each worker take one new connection at a time from the socket all workers share.
+
+    uvicorn's workers accept on one listening socket, and an event loop takes every connection
+    waiting when it wakes: 64 keep-alive clients connecting at once were split 57 to 7 between
+    two workers, one worker saturated and the other idle (p99 160 ms). libuv (uvloop, the loop
+    uvicorn runs) accepts one connection per wake-up when ``UV_TCP_SINGLE_ACCEPT`` is set, leaving
+    the next to whichever worker is free: 31 to 33 in the same run. Inherited by the worker
+    processes; a value the operator set is kept.
+    """
+    os.environ.setdefault("UV_TCP_SINGLE_ACCEPT", "1")
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     # Flags become DETOUR_* variables: uvicorn's worker processes build their own app from the
     # environment, so that is the one way to hand them the same settings.
@@ -261,9 +274,11 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         return 2
     import uvicorn
 
+    if settings.workers > 1:
+        _balance_accepts()
     with _multiprocess_metrics(settings.workers):
         uvicorn.run(
-            "service.app:create_app",
+            "service.app:serve_app",
             factory=True,
             host=settings.host,
             port=settings.port,

@@ -67,6 +67,7 @@ class ServiceState:
     metrics: Metrics
     readiness: Readiness = field(default_factory=Readiness)
     zenoh: "ZenohAdapter | None" = None  # the Zenoh replica, when enabled and started
+    freeze_heap: bool = False  # gc.freeze() once started (service.app.serve_app)
 
 
 def service_state(request: Request) -> ServiceState:

@@ -15,18 +15,22 @@ from service.settings import Settings, get_settings
 MakeClient = Callable[..., TestClient]
 
 
+_SERVE_WRITES = frozenset({"PROMETHEUS_MULTIPROC_DIR", "UV_TCP_SINGLE_ACCEPT"})
+"""What ``detour serve`` writes into os.environ besides its ``DETOUR_*`` variables."""
+
+
 @pytest.fixture(autouse=True)
 def _clean_environment(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """No DETOUR_* variable of the machine leaks into a test, and no cached settings outlive one."""
     for name in list(os.environ):
-        if name.startswith("DETOUR_") or name == "PROMETHEUS_MULTIPROC_DIR":
+        if name.startswith("DETOUR_") or name in _SERVE_WRITES:
             monkeypatch.delenv(name)
     get_settings.cache_clear()
     yield
     # `detour serve` writes its flags into os.environ (uvicorn's workers read them there): drop what
     # a test's CLI call wrote, so it reaches no later test (monkeypatch then restores the machine's).
     for name in list(os.environ):
-        if name.startswith("DETOUR_") or name == "PROMETHEUS_MULTIPROC_DIR":
+        if name.startswith("DETOUR_") or name in _SERVE_WRITES:
             del os.environ[name]
     get_settings.cache_clear()
 

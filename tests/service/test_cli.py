@@ -126,7 +126,7 @@ def test_serve_flags_override_the_environment(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setenv("DETOUR_HOST", "127.0.0.2")
     assert cli.main(["serve", "--port", "9200", "--workers", "2", "--log-level", "warning"]) == 0
     call = calls[-1]
-    assert call["app"] == "service.app:create_app" and call["factory"] is True
+    assert call["app"] == "service.app:serve_app" and call["factory"] is True
     assert (call["host"], call["port"], call["workers"], call["log_level"]) == (
         "127.0.0.2",
         9200,
@@ -137,6 +137,21 @@ def test_serve_flags_override_the_environment(monkeypatch: pytest.MonkeyPatch) -
     assert call["multiproc"] is not None and not Path(call["multiproc"]).exists()  # removed afterwards
     assert call["access_log"] is False
     assert call["log_config"]["loggers"]["service"]["level"] == "WARNING"
+    # several workers share one socket: each takes one connection per wake-up (cli._balance_accepts)
+    assert os.environ["UV_TCP_SINGLE_ACCEPT"] == "1"
+
+
+def test_serve_keeps_the_operators_accept_setting_and_one_worker_needs_none(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import uvicorn
+
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kwargs: None)
+    assert cli.main(["serve", "--workers", "1"]) == 0
+    assert "UV_TCP_SINGLE_ACCEPT" not in os.environ
+    monkeypatch.setenv("UV_TCP_SINGLE_ACCEPT", "0")
+    assert cli.main(["serve", "--workers", "2"]) == 0
+    assert os.environ["UV_TCP_SINGLE_ACCEPT"] == "0"
 
 
 def test_serve_refuses_bad_settings(

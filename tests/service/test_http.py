@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import logging
 from collections.abc import Callable, Iterator
@@ -47,6 +48,25 @@ def test_readyz_says_why_it_is_not_ready(
     assert response.status_code == 503
     assert response.json() == {"status": "not_ready", "checks": {"planner": "unavailable (ImportError)"}}
     ReadyDocument.model_validate(response.json())
+
+
+def test_the_served_app_freezes_its_start_up_state_out_of_the_collectors_sight() -> None:
+    """``detour serve``'s app (``serve_app``) freezes what is alive once started, so full
+    collections stop walking it (a 55-62 ms stall each under load); an app built in a program
+    leaves the program's collector alone."""
+    from service.app import create_app, serve_app
+
+    gc.unfreeze()
+    with TestClient(create_app(Settings())) as client:
+        assert client.get("/readyz").status_code == 200 and gc.get_freeze_count() == 0
+    try:
+        with TestClient(serve_app()) as client:
+            frozen = gc.get_freeze_count()
+            assert frozen > 10_000  # the framework, the schemas and the planners at least
+            assert client.post("/v1/plan", json=SMALL).status_code == 200
+            assert gc.get_freeze_count() <= frozen  # requests freeze nothing (frozen objects may be freed)
+    finally:
+        gc.unfreeze()
 
 
 def test_metrics_count_requests_by_route_and_plans_by_algorithm(client: TestClient) -> None:
