@@ -43,7 +43,7 @@ from .errors import (
 )
 from .examples import BUNDLED_EXAMPLES, read_examples
 from .fleet_http import build_fleet_router
-from .http import Readiness, ServiceState, build_router, document_response
+from .http import Readiness, ServiceState, build_router, direct_routes, document_response
 from .metrics import Metrics
 from .middleware import ServiceMiddleware
 from .settings import Settings, get_settings
@@ -194,6 +194,7 @@ def create_app(settings: Settings | None = None, *, freeze_heap: bool = False) -
     app.include_router(build_router(load_examples(settings.examples_dir)))
     app.include_router(build_fleet_router(load_examples(settings.examples_dir, fleets=True)))
     app.include_router(viewer_router)
+    app.router.routes[:0] = direct_routes()  # matched before FastAPI's routes: the hot path
     _install_exception_handlers(app)
     app.add_middleware(
         ServiceMiddleware,

@@ -26,6 +26,8 @@ from fastapi import APIRouter, Depends, Request, Response
 from fastapi.openapi.models import Example
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.requests import HTTPConnection
+from starlette.routing import BaseRoute, Route
+from starlette.types import Receive, Scope, Send
 
 from schemas.environment import BatchRequest
 from schemas.plan import BatchDocument, HealthDocument, PlanResponse, ReadyDocument
@@ -42,7 +44,9 @@ __all__ = [
     "ServiceState",
     "Readiness",
     "build_router",
+    "direct_routes",
     "document_response",
+    "plan_endpoint",
     "request_body",
     "service_state",
 ]
@@ -111,6 +115,58 @@ require_token = _BearerToken(
 """The dependency of every ``/v1`` router (see :class:`_BearerToken`)."""
 
 
+async def plan_endpoint(request: Request) -> Response:
+    """``POST /v1/plan``, served by :func:`direct_routes` and documented by the FastAPI route."""
+    # The raw body, not a FastAPI body parameter: the core parses and validates it in one step
+    # in Rust (the path Zenoh takes too), where FastAPI would parse it with the standard
+    # library's json and validate the Python objects after, at three times the cost; FastAPI
+    # reads and validates bodies on the event loop too. The body is already read whole
+    # (ServiceMiddleware), so awaiting it here does not wait on a client.
+    state = service_state(request)
+    settings = state.settings
+    body = core.read_plan(await request.body(), settings=settings)
+    if isinstance(body, core.Outcome):
+        outcome = body
+    elif core.plans_inline(body, settings):  # a small plan: cheaper than the hop to a thread
+        outcome = core.handle_plan(body, settings=settings, observer=state.metrics)
+    else:
+        outcome = await anyio.to_thread.run_sync(
+            functools.partial(core.handle_plan, body, settings=settings, observer=state.metrics)
+        )
+    compute = outcome.document.get("compute_ms")
+    if compute is not None:
+        request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)
+    return document_response(*outcome)
+
+
+class _DirectRoute(Route):
+    """A Starlette route that names itself in the scope, as FastAPI's do for theirs (the request
+    log and the metrics label a request by its route's template)."""
+
+    async def handle(self, scope: Scope, receive: Receive, send: Send) -> None:
+        scope["route"] = self
+        await super().handle(scope, receive, send)
+
+
+async def _plan_direct(request: Request) -> Response:
+    await require_token(request)  # the guard every /v1 router depends on
+    return await plan_endpoint(request)
+
+
+def direct_routes() -> list[BaseRoute]:
+    """The hot path as plain Starlette routes, for :func:`service.app.create_app` to put ahead of
+    FastAPI's: ``POST /v1/plan``.
+
+    FastAPI reaches an endpoint through its included routers and its request handling (dependency
+    solving, two exit stacks): 0.09-0.10 ms of a paper-static request's 0.40 ms in process,
+    measured side by side (blocks of 300 requests, alternating). :func:`plan_endpoint` reads its
+    own body and answers a ready ``Response``, so it needs none of that; the bearer token is checked
+    by the very guard the ``/v1`` routers depend on, and errors reach the same exception handlers.
+    The FastAPI route stays as the documentation (OpenAPI, ``/docs``; this one is not in the schema).
+    """
+    return [_DirectRoute("/v1/plan", _plan_direct, methods=["POST"], include_in_schema=False)]
+
+
 def request_body(model: str, examples: Mapping[str, Example] | None = None) -> dict[str, Any]:
     """The OpenAPI ``requestBody`` of an endpoint that reads its JSON body itself: the components
     schema ``model`` (registered by another route that takes it as a FastAPI body parameter, as
@@ -126,7 +182,8 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
     router = APIRouter()
     v1 = APIRouter(prefix="/v1", dependencies=[Depends(require_token)], tags=["planning"])
 
-    @v1.post(
+    # Documents POST /v1/plan (OpenAPI, /docs); direct_routes() serves it.
+    v1.post(
         "/plan",
         operation_id="plan",
         response_model=PlanResponse,
@@ -135,28 +192,7 @@ def build_router(examples: Mapping[str, Example] | None = None) -> APIRouter:
         description="200 answers a plan (`status: ok`) or `status: no_path` when the environment is "
         "valid but no plan exists.",
         openapi_extra={"requestBody": request_body("PlanRequest", examples)},
-    )
-    async def plan(request: Request) -> Response:
-        # The raw body, not a FastAPI body parameter: the core parses and validates it in one step
-        # in Rust (the path Zenoh takes too), where FastAPI would parse it with the standard
-        # library's json and validate the Python objects after, at three times the cost; FastAPI
-        # reads and validates bodies on the event loop too. The body is already read whole
-        # (ServiceMiddleware), so awaiting it here does not wait on a client.
-        state = service_state(request)
-        settings = state.settings
-        body = core.read_plan(await request.body(), settings=settings)
-        if isinstance(body, core.Outcome):
-            outcome = body
-        elif core.plans_inline(body, settings):  # a small plan: cheaper than the hop to a thread
-            outcome = core.handle_plan(body, settings=settings, observer=state.metrics)
-        else:
-            outcome = await anyio.to_thread.run_sync(
-                functools.partial(core.handle_plan, body, settings=settings, observer=state.metrics)
-            )
-        compute = outcome.document.get("compute_ms")
-        if compute is not None:
-            request.state.compute_ms = compute  # for the request log (COMPUTE_MS_KEY)
-        return document_response(*outcome)
+    )(plan_endpoint)
 
     @v1.post(
         "/plan/batch",

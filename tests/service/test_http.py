@@ -412,6 +412,51 @@ def test_unknown_routes_and_methods(client: TestClient) -> None:
     ErrorDocument.model_validate(response.json())
 
 
+def test_post_v1_plan_is_served_ahead_of_fastapi_and_answers_as_the_documented_route(
+    make_client: MakeClient,
+) -> None:
+    """The direct route (service.http.direct_routes) comes first; an app without it — the FastAPI
+    route alone, the one OpenAPI documents — answers every kind of request the same."""
+    from service.http import direct_routes
+
+    direct = make_client(api_token="s3cret")
+    first = direct.app.router.routes[0]  # type: ignore[attr-defined]
+    assert (first.path, first.methods) == (direct_routes()[0].path, {"POST"})
+    documented = make_client(api_token="s3cret")
+    routes = documented.app.router.routes  # type: ignore[attr-defined]
+    routes[:] = [r for r in routes if type(r).__name__ != "_DirectRoute"]
+    ok = {"Authorization": "Bearer s3cret"}
+    cases: list[tuple[str, dict[str, Any], dict[str, str]]] = [
+        ("POST", {"json": {**SMALL, "request_id": "a"}}, ok),
+        ("POST", {"json": load_document("paper-dynamic")}, ok),
+        ("POST", {"json": load_document("edge-start-blocked")}, ok),
+        ("POST", {"json": {**SMALL, "robot": {"radius": "0.2", "speed": 1}}}, ok),
+        ("POST", {"content": b"{nope"}, {**ok, "content-type": "application/json"}),
+        ("POST", {"content": b"x", "headers": {"content-type": "text/plain"}}, ok),
+        ("POST", {"json": SMALL}, {}),
+        ("POST", {"json": SMALL}, {"Authorization": "Bearer wrong"}),
+        ("GET", {}, ok),
+        ("PUT", {"json": SMALL}, ok),
+    ]
+    for method, kwargs, headers in cases:
+        extra = kwargs.pop("headers", {})
+        answers = [
+            c.request(method, "/v1/plan", headers={**headers, **extra}, **kwargs)
+            for c in (direct, documented)
+        ]
+        (a, b) = answers
+        assert a.status_code == b.status_code, (method, kwargs, a.text, b.text)
+        assert a.headers.get("content-type") == b.headers.get("content-type")
+        assert a.headers.get("allow") == b.headers.get("allow")
+        assert a.headers.get("www-authenticate") == b.headers.get("www-authenticate")
+        da, db = a.json(), b.json()
+        for d in (da, db):
+            d.pop("compute_ms", None), d.pop("stats", None)
+        assert da == db, (method, kwargs)
+    text = direct.get("/metrics").text
+    assert 'detour_http_requests_total{endpoint="/v1/plan",status="200"}' in text  # the route's template
+
+
 # --- auth and CORS ----------------------------------------------------------------------------
 
 
