@@ -2,7 +2,7 @@
 
 Robots of one site send the same map with every request; only start, goal and the moving
 obstacles change. Preparing envelopes and the visibility structure costs as much as a query or
-more, so the service keeps the last prepared maps, keyed by a digest of exactly what they were
+more, so the service keeps the last prepared maps, keyed by exactly what they were
 built from: algorithm, envelope, robot radius and clearance, workspace and the static obstacles.
 
 Each map is kept with the planner obstacles it was prepared from: they are immutable, so a request
@@ -22,8 +22,6 @@ immutable), so many requests plan on one map at once and none waits behind anoth
 
 from __future__ import annotations
 
-import hashlib
-import pickle
 import sys
 import threading
 import time
@@ -34,26 +32,43 @@ from typing import Any
 import numpy as np
 
 import planner
-from schemas.environment import PlanRequest
+from schemas.environment import PlanRequest, PolygonIn
 
-__all__ = ["PreparedMaps", "static_key", "estimate_bytes"]
+__all__ = ["PreparedMaps", "StaticKey", "static_key", "estimate_bytes"]
 
 
-def static_key(request: PlanRequest, algorithm: str, envelope: str) -> bytes:
-    """Digest of everything a prepared map depends on.
+StaticKey = tuple[object, ...]
+"""A prepared map's cache key: the values it was built from (:func:`static_key`)."""
 
-    The static obstacles go in as a pickle of their ids and their shapes' validated fields (type,
-    then coordinates as exact binary floats): a third of the cost of serialising them as JSON, on
-    every request's path. The ids count because a cached map's obstacles stand in for the
-    request's own (errors and waits name them). Equal obstacles give equal bytes as long as
-    Python's pickle does (a key is never compared across processes); unequal ones never do.
+
+def static_key(request: PlanRequest, algorithm: str, envelope: str) -> StaticKey:
+    """Everything a prepared map depends on, as the request's own validated values.
+
+    Algorithm, envelope, robot radius and clearance, workspace, and each static obstacle's id and
+    shape fields (type, then coordinates as the floats they were read as) in order. The cache's dict
+    hashes and compares this tuple in C: a third of the cost of digesting the same values (5 against
+    15 us for paper-static, on every request's path). Equal values share a map: ``-0.0`` and
+    ``0.0`` do (the same geometry). The ids count because a cached map's obstacles stand in for the
+    request's own (errors and waits name them). The key holds the request's immutable values (its
+    points' tuples, not copies); :func:`_obstacle_bytes` counts them with the map.
     """
-    h = hashlib.blake2b(digest_size=20)
-    h.update(f"{algorithm}|{envelope}|{request.robot.radius!r}|{request.robot.clearance!r}|".encode())
-    h.update(request.workspace.model_dump_json().encode() if request.workspace else b"-")
-    static = [(o.id, o.shape.__dict__) for o in request.obstacles if o.motion is None]
-    h.update(pickle.dumps(static, protocol=5))
-    return h.digest()
+    ws = request.workspace
+    static = tuple(
+        (o.id, "polygon", tuple(o.shape.points))
+        if isinstance(o.shape, PolygonIn)
+        else (o.id, *o.shape.__dict__.values())
+        for o in request.obstacles
+        if o.motion is None
+    )
+    robot = request.robot
+    return (
+        algorithm,
+        envelope,
+        robot.radius,
+        robot.clearance,
+        None if ws is None else (ws.min, ws.max),
+        static,
+    )
 
 
 _MAX_OBJECTS = 2_000_000
@@ -109,12 +124,20 @@ def estimate_bytes(prepared: object) -> int:
     return total
 
 
+_KEY_POINT_BYTES = 104
+"""A point of a cache key: a tuple of two floats (56 + 2 x 24 bytes)."""
+
+
 def _obstacle_bytes(obstacles: tuple[planner.Obstacle, ...]) -> int:
-    """An estimate of the memory of planner obstacles: their arrays, and a few objects each."""
+    """An estimate of the memory of planner obstacles and of their wire values in the map's key
+    (:func:`static_key`): their arrays, a few objects each, and the key's points."""
     total = 0
     for o in obstacles:
         shape = o.shape
-        total += 300 + (shape.center.nbytes if isinstance(shape, planner.Circle) else shape.vertices.nbytes)
+        if isinstance(shape, planner.Circle):
+            total += 500 + shape.center.nbytes + _KEY_POINT_BYTES
+        else:
+            total += 500 + shape.vertices.nbytes + _KEY_POINT_BYTES * len(shape.vertices)
     return total
 
 
@@ -146,8 +169,8 @@ class PreparedMaps:
     def __init__(self, capacity: int, max_bytes: int = 256 * 2**20) -> None:
         self.capacity = capacity
         self.max_bytes = max_bytes
-        self._entries: OrderedDict[bytes, _Entry] = OrderedDict()
-        self._flights: dict[bytes, _Flight] = {}
+        self._entries: OrderedDict[StaticKey, _Entry] = OrderedDict()
+        self._flights: dict[StaticKey, _Flight] = {}
         self._lock = threading.Lock()
         self.nbytes = 0
         self.hits = 0
@@ -156,13 +179,13 @@ class PreparedMaps:
     def __len__(self) -> int:
         return len(self._entries)
 
-    def key(self, request: PlanRequest, *, algorithm: str, envelope: str | None) -> bytes | None:
+    def key(self, request: PlanRequest, *, algorithm: str, envelope: str | None) -> StaticKey | None:
         """The cache key of ``request``'s map (:func:`static_key`); ``None`` when disabled."""
         if self.capacity <= 0:
             return None
         return static_key(request, algorithm, envelope or planner.DEFAULT_ENVELOPE[algorithm])
 
-    def static_obstacles(self, key: bytes | None) -> tuple[planner.Obstacle, ...] | None:
+    def static_obstacles(self, key: StaticKey | None) -> tuple[planner.Obstacle, ...] | None:
         """The planner obstacles a cached map was prepared from (immutable, so a request with the
         same static part may take them rather than convert its own again); ``None`` if not cached.
         """
@@ -180,7 +203,7 @@ class PreparedMaps:
         algorithm: str,
         envelope: str | None,
         deadline: float,
-        key: bytes | None = None,
+        key: StaticKey | None = None,
     ) -> planner.Prepared | None:
         """The prepared map for ``request``: the cached one, or prepared now by ``deadline``.
 
@@ -220,7 +243,7 @@ class PreparedMaps:
 
     def _prepare(
         self,
-        key: bytes,
+        key: StaticKey,
         flight: _Flight,
         env: planner.Environment,
         algorithm: str,

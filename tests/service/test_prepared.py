@@ -16,7 +16,7 @@ from service import core
 from service.core import handle_plan
 from service.prepared import PreparedMaps, estimate_bytes, static_key
 from service.settings import Settings
-from tests.scenarios import load_document
+from tests.scenarios import SCENARIO_NAMES, load_document
 
 
 def _in(seconds: float) -> float:
@@ -69,6 +69,32 @@ def test_the_key_is_the_same_for_the_same_body_and_changes_with_any_static_coord
     for changed in (nudged, renamed):
         other = request("paper-static", obstacles=[changed, *doc["obstacles"][1:]])
         assert static_key(other, "visibility", "exact") != key
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_every_scenarios_key_is_a_dict_key_equal_for_the_same_body_and_apart_from_a_moved_vertex(
+    name: str,
+) -> None:
+    doc = load_document(name)
+    key = static_key(request(name), "visibility", "exact")
+    again = static_key(PlanRequest.model_validate_json(json.dumps(doc)), "visibility", "exact")
+    assert {key: 1}[again] == 1
+    static = [i for i, o in enumerate(doc["obstacles"]) if "motion" not in o]
+    if static:  # the last static obstacle a micrometre away: another map
+        i = static[-1]
+        shape = doc["obstacles"][i]["shape"]
+        field = {"rectangle": "max", "circle": "center", "polygon": "points"}[shape["type"]]
+        moved = json.loads(json.dumps(shape))
+        if field == "points":
+            moved["points"][0][0] += 1e-6
+        else:
+            moved[field][0] += 1e-6
+        obstacles = [
+            *doc["obstacles"][:i],
+            {**doc["obstacles"][i], "shape": moved},
+            *doc["obstacles"][i + 1 :],
+        ]
+        assert static_key(request(name, obstacles=obstacles), "visibility", "exact") != key
 
 
 def test_a_second_request_reuses_the_map_and_gets_the_same_plan() -> None:
@@ -251,3 +277,16 @@ def test_a_cached_map_keeps_the_static_obstacles_a_request_with_its_static_part_
         to_environment(second, static=kept[:-1])
     with pytest.raises(ValueError, match="more static obstacles"):
         to_environment(second, static=(*kept, kept[0]))
+    # nothing moving (a robot's loop on a cached map): every obstacle is the cached one
+    env3 = to_environment(first, static=kept)
+    assert all(a is b for a, b in zip(env3.obstacles, kept, strict=True))
+    assert (env3.robot, env3.start, env3.goal, env3.workspace) == (
+        env.robot,
+        env.start,
+        env.goal,
+        env.workspace,
+    )
+    with pytest.raises(ValueError, match="fewer static obstacles"):
+        to_environment(first, static=kept[:-1])
+    with pytest.raises(ValueError, match="more static obstacles"):
+        to_environment(first, static=(*kept, kept[0]))
