@@ -200,6 +200,21 @@ def _wait(predicate: Callable[[], bool], timeout: float = 5.0) -> None:
         time.sleep(0.005)
 
 
+def _published(session: zenoh.Session, robot: str, body: dict[str, Any]) -> dict[str, Any]:
+    """Publish ``body`` as ``robot``'s request; the one document the replica publishes back."""
+    plans: list[dict[str, Any]] = []
+    subscriber = session.declare_subscriber(
+        KEYS.robot_plan(robot), lambda s: plans.append(json.loads(s.payload.to_bytes()))
+    )
+    try:
+        time.sleep(0.2)  # the subscription reaches the replica
+        session.put(KEYS.robot_request(robot), json.dumps(body), encoding=JSON)
+        _wait(lambda: len(plans) == 1)
+    finally:
+        subscriber.undeclare()
+    return plans[0]
+
+
 def test_a_full_queue_is_overloaded_at_once_on_both_paths(monkeypatch: pytest.MonkeyPatch) -> None:
     gate = Gate(monkeypatch)
     # inline_max_obstacles=0: even the small requests queue (see the next test)
@@ -228,15 +243,8 @@ def test_a_full_queue_is_overloaded_at_once_on_both_paths(monkeypatch: pytest.Mo
             False, error_body("overloaded", BUSY_MESSAGE, request_id="third"), "application/json", None, None
         )
 
-        plans: list[dict[str, Any]] = []
-        subscriber = session.declare_subscriber(
-            KEYS.robot_plan("r1"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
-        )
-        time.sleep(0.2)  # the subscription reaches the replica
-        session.put(KEYS.robot_request("r1"), json.dumps({**SMALL, "request_id": "pub"}), encoding=JSON)
-        _wait(lambda: len(plans) == 1)
-        assert plans == [error_body("overloaded", BUSY_MESSAGE, request_id="pub")]
-        subscriber.undeclare()
+        published = _published(session, "r1", {**SMALL, "request_id": "pub"})
+        assert published == error_body("overloaded", BUSY_MESSAGE, request_id="pub")
 
         gate.open.set()
         first.join(30)
@@ -269,15 +277,8 @@ def test_small_requests_are_answered_on_zenohs_thread_while_every_planning_threa
             session, KEYS.plan, json.dumps({**SMALL, "robot": {"radius": -1, "speed": 1}}).encode()
         )
         assert not invalid.ok and invalid.document["error"]["code"] == "invalid"
-        plans: list[dict[str, Any]] = []
-        subscriber = session.declare_subscriber(
-            KEYS.robot_plan("r1"), lambda s: plans.append(json.loads(s.payload.to_bytes()))
-        )
-        time.sleep(0.2)  # the subscription reaches the replica
-        session.put(KEYS.robot_request("r1"), json.dumps({**SMALL, "request_id": "pub"}), encoding=JSON)
-        _wait(lambda: len(plans) == 1)
-        assert plans[0]["status"] == "ok" and plans[0]["request_id"] == "pub"
-        subscriber.undeclare()
+        published = _published(session, "r1", {**SMALL, "request_id": "pub"})
+        assert published["status"] == "ok" and published["request_id"] == "pub"
         assert gate.entered.acquire(blocking=False) is False  # none of them went near the gate
 
         gate.open.set()
