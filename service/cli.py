@@ -252,8 +252,9 @@ def _balance_accepts() -> None:
     waiting when it wakes: 64 keep-alive clients connecting at once were split 57 to 7 between
     two workers, one worker saturated and the other idle (p99 160 ms). libuv (uvloop, the loop
     uvicorn runs) accepts one connection per wake-up when ``UV_TCP_SINGLE_ACCEPT`` is set, leaving
-    the next to whichever worker is free: 31 to 33 in the same run. Inherited by the worker
-    processes; a value the operator set is kept.
+    the next to whichever worker is free: 41 to 23, 38 to 26, 31 to 33 in the same session (once
+    7 to 57: an even split becomes likely, not certain). Inherited by the worker processes; a
+    value the operator set is kept.
     """
     os.environ.setdefault("UV_TCP_SINGLE_ACCEPT", "1")
 

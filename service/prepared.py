@@ -46,8 +46,8 @@ def static_key(request: PlanRequest, algorithm: str, envelope: str) -> StaticKey
 
     Algorithm, envelope, robot radius and clearance, workspace, and each static obstacle's id and
     shape fields (type, then coordinates as the floats they were read as) in order. The cache's dict
-    hashes and compares this tuple in C: a third of the cost of digesting the same values (5 against
-    15 us for paper-static, on every request's path). Equal values share a map: ``-0.0`` and
+    hashes and compares this tuple in C: a quarter of the cost of digesting the same values (3.9
+    against 14.7 us for paper-static, on every request's path). Equal values share a map: ``-0.0`` and
     ``0.0`` do (the same geometry). The ids count because a cached map's obstacles stand in for the
     request's own (errors and waits name them). The key holds the request's immutable values (its
     points' tuples, not copies); :func:`_obstacle_bytes` counts them with the map.

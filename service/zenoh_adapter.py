@@ -104,6 +104,11 @@ def answer(payload: bytes, *, settings: Settings, metrics: Metrics | None = None
     return Answer(ok=status == 200, body=body, status=status)
 
 
+def _answer_of(outcome: core.Outcome) -> Answer:
+    """The reply to send for an outcome of the core (a document not yet written)."""
+    return Answer(ok=outcome.status == 200, body=core.dump_document(outcome.document), status=outcome.status)
+
+
 def fleet_answer(payload: bytes, *, settings: Settings, metrics: Metrics | None = None) -> Answer:
     """:func:`answer` for a fleet request: exactly HTTP's ``POST /v1/fleet/plan``."""
     status, body = fleet.handle_fleet_bytes(payload, settings=settings, observer=metrics)
@@ -357,7 +362,7 @@ class ZenohAdapter:
                 job.request = request
                 self._submit(job)
                 return
-            result = Answer(outcome.status == 200, core.dump_document(outcome.document), outcome.status)
+            result = _answer_of(outcome)
         except Exception as exc:  # a bug: logged by error_outcome and answered, as on a planning thread
             status, document = error_outcome(exc)
             result = Answer(ok=False, body=core.dump_document(document), status=status)
@@ -396,8 +401,9 @@ class ZenohAdapter:
             elif job.is_fleet:
                 result = fleet_answer(job.payload, settings=self.settings, metrics=self.metrics)
             elif job.request is not None:
-                outcome = core.handle_plan(job.request, settings=self.settings, observer=self.metrics)
-                result = Answer(outcome.status == 200, core.dump_document(outcome.document), outcome.status)
+                result = _answer_of(
+                    core.handle_plan(job.request, settings=self.settings, observer=self.metrics)
+                )
             else:
                 result = answer(job.payload, settings=self.settings, metrics=self.metrics)
         except Exception as exc:  # a bug: logged by error_outcome, answered, and the thread goes on
