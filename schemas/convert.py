@@ -120,14 +120,6 @@ def to_environment(env: EnvironmentIn, *, static: Sequence[pm.Obstacle] | None =
         ws = pm.Workspace(
             env.workspace.min[0], env.workspace.min[1], env.workspace.max[0], env.workspace.max[1]
         )
-    if static is not None and all(o.motion is None for o in env.obstacles):
-        # a cached map's request with nothing moving (a robot's loop): the obstacles as they are
-        if len(static) != len(env.obstacles):
-            fewer = len(static) < len(env.obstacles)
-            raise ValueError(
-                f"{'fewer' if fewer else 'more'} static obstacles given than the environment has"
-            )
-        return _environment(env, ws, tuple(static))
     given = iter(static) if static is not None else None
     shapes: list[pm.Shape | pm.Obstacle | None] = []
     rings: list[Sequence[Sequence[float]]] = []
@@ -159,17 +151,11 @@ def to_environment(env: EnvironmentIn, *, static: Sequence[pm.Obstacle] | None =
         else:
             assert shape is not None
             obstacles.append(pm.Obstacle(o.id, shape) if o.motion is None else _with_motion(o, shape, i))
-    return _environment(env, ws, tuple(obstacles))
-
-
-def _environment(
-    env: EnvironmentIn, ws: pm.Workspace | None, obstacles: tuple[pm.Obstacle, ...]
-) -> pm.Environment:
     return pm.Environment(
         robot=pm.Robot(env.robot.radius, env.robot.clearance, env.robot.speed),
         start=(float(env.start[0]), float(env.start[1])),
         goal=(float(env.goal[0]), float(env.goal[1])),
-        obstacles=obstacles,
+        obstacles=tuple(obstacles),
         workspace=ws,
     )
 

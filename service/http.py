@@ -46,7 +46,6 @@ __all__ = [
     "build_router",
     "direct_routes",
     "document_response",
-    "plan_endpoint",
     "request_body",
     "service_state",
 ]

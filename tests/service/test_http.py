@@ -451,7 +451,8 @@ def test_post_v1_plan_is_served_ahead_of_fastapi_and_answers_as_the_documented_r
         assert a.headers.get("www-authenticate") == b.headers.get("www-authenticate")
         da, db = a.json(), b.json()
         for d in (da, db):
-            d.pop("compute_ms", None), d.pop("stats", None)
+            d.pop("compute_ms", None)
+            d.pop("stats", None)
         assert da == db, (method, kwargs)
     text = direct.get("/metrics").text
     assert 'detour_http_requests_total{endpoint="/v1/plan",status="200"}' in text  # the route's template
