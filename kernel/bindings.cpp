@@ -17,6 +17,7 @@
 #include "arcs.hpp"
 #include "safe_interval.hpp"
 #include "shortest_path.hpp"
+#include "simplify.hpp"
 #include "timing.hpp"
 
 namespace nb = nanobind;
@@ -149,6 +150,18 @@ NB_MODULE(_kernel, m) {
     m.doc() = "Detour's compiled planning kernel (see kernel/ in the source tree).";
     nb::exception<KernelTimeout>(m, "KernelTimeout", PyExc_TimeoutError);
     m.attr("ARC_STEP") = detour::kArcStep;
+    m.def(
+        "simplify_timed",
+        [](const Rows3& rows, double tol) {
+            if (rows.shape(0) > 0 && rows.shape(1) != 3) throw std::invalid_argument("expected an (n, 3) array");
+            std::vector<uint8_t> keep = detour::simplify_timed(rows.data(), rows.shape(0), tol);
+            auto* out = new bool[keep.size()];
+            for (size_t k = 0; k < keep.size(); ++k) out[k] = keep[k] != 0;
+            nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
+            return nb::ndarray<nb::numpy, bool, nb::ndim<1>>(out, {keep.size()}, owner);
+        },
+        "rows"_a, "tol"_a,
+        "Mask of the rows (x, y, t; times increasing) a timed polyline keeps within tol at every instant.");
 
     nb::class_<detour::StaticMap>(m, "StaticMap")
         .def_static("build", &build, "vertices"_a, "offsets"_a, "discs"_a, "safety"_a, "tol"_a,

@@ -18,6 +18,8 @@ class KernelTimeout(TimeoutError):
 
 ARC_STEP: float = 0.0346
 
+def simplify_timed(rows: Points, tol: float) -> NDArray[numpy.bool_]: ...
+
 class StaticMap:
     @staticmethod
     def build(

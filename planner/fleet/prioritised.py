@@ -63,6 +63,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import _kernel
 from ..budget import Budget
 from ..checks import check_environment
 from ..errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
@@ -327,30 +328,9 @@ def simplify_rows(rows: Array, tol: float) -> Array:
     >>> simplify_rows(rows, 0.01).tolist()
     [[0.0, 0.0, 0.0], [2.0, 0.0, 2.0]]
     """
-    n = len(rows)
-    if n <= 2 or tol <= 0.0:
+    if len(rows) <= 2 or tol <= 0.0:
         return rows
-    # Plain floats: a plan has tens of rows, where each numpy call would cost more than its work.
-    xs, ys, ts = rows[:, 0].tolist(), rows[:, 1].tolist(), rows[:, 2].tolist()
-    keep = [False] * n
-    keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        ax, ay, at = xs[i], ys[i], ts[i]
-        dx, dy, dt = xs[j] - ax, ys[j] - ay, ts[j] - at
-        worst, m = -1.0, -1  # the first row of the largest deviation
-        for k in range(i + 1, j):
-            f = (ts[k] - at) / dt
-            dev = math.hypot(xs[k] - (ax + f * dx), ys[k] - (ay + f * dy))
-            if dev > worst:
-                worst, m = dev, k
-        if worst > tol:
-            keep[m] = True
-            stack += [(i, m), (m, j)]
-    kept: Array = rows[np.array(keep)]
+    kept: Array = rows[_kernel.simplify_timed(np.ascontiguousarray(rows, dtype=np.float64), tol)]
     return kept
 
 

@@ -20,6 +20,8 @@ def _stub_members() -> dict[str, set[str]]:
             out[""].add(node.name)
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
             out[""].add(node.target.id)
+        elif isinstance(node, ast.FunctionDef):
+            out[""].add(node.name)
     return out
 
 
