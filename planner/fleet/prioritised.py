@@ -63,7 +63,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import _kernel
 from ..budget import Budget
 from ..checks import check_environment
 from ..errors import BudgetExceeded, GoalBlocked, InvalidEnvironment, NoPath, PlannerError, StartBlocked
@@ -328,6 +327,8 @@ def simplify_rows(rows: Array, tol: float) -> Array:
     >>> simplify_rows(rows, 0.01).tolist()
     [[0.0, 0.0, 0.0], [2.0, 0.0, 2.0]]
     """
+    from .. import _kernel  # here, not at the top: the fleet's verifier imports this package
+
     if len(rows) <= 2 or tol <= 0.0:
         return rows
     kept: Array = rows[_kernel.simplify_timed(np.ascontiguousarray(rows, dtype=np.float64), tol)]
