@@ -21,10 +21,14 @@ nanobind_add_module(_kernel NB_STATIC NOMINSIZE
   kernel/moving.cpp
   kernel/timing.cpp
   kernel/safe_interval.cpp)
-# -fno-math-errno: nothing reads errno, and without it every sqrt keeps a branch to the library
-# call, which stops loops from vectorising; -fvect-cost-model=cheap: -O2's default model
-# vectorises only loops of a known trip count. Neither changes a floating-point result.
-target_compile_options(_kernel PRIVATE -O2 -fno-math-errno -fvect-cost-model=cheap -Wall -Wextra)
+# -O3 rather than -O2: the safe-interval searches of the paper's 10-robot fleet ran 7 % faster
+# (median of six paired runs; 2.6 % fewer instructions), scale-dyn-100 3-19 % (6 of 6 pairs), with
+# every plan of the shared scenarios and fleets the same to the bit (no fast-math: IEEE semantics
+# are kept). Link-time optimisation across the kernel's files gained nothing (1.2 % more
+# instructions). -fno-math-errno: nothing reads errno, and without it every sqrt keeps a branch
+# to the library call, which stops loops from vectorising; -fvect-cost-model=cheap: the default
+# model vectorises only loops of a known trip count. Neither changes a floating-point result.
+target_compile_options(_kernel PRIVATE -O3 -fno-math-errno -fvect-cost-model=cheap -Wall -Wextra)
 install(TARGETS _kernel LIBRARY DESTINATION planner)
 
 # The bundled scenario files, for /docs examples and the viewer's list in an installed wheel (and so
