@@ -239,8 +239,6 @@ def _zenoh_environment(args: argparse.Namespace) -> None:
     for name, endpoints in lists.items():
         if endpoints:
             os.environ[f"DETOUR_ZENOH__{name}"] = json.dumps(endpoints)
-    if args.zenoh_low_latency is not None:
-        os.environ["DETOUR_ZENOH__LOW_LATENCY"] = "true" if args.zenoh_low_latency else "false"
     values = {"MODE": args.zenoh_mode, "PREFIX": args.zenoh_prefix, "CONFIG_FILE": args.zenoh_config}
     for name, value in values.items():
         if value is not None:
@@ -393,13 +391,6 @@ def build_parser() -> argparse.ArgumentParser:
     zenoh.add_argument("--zenoh-prefix", metavar="KEY", help="key expression prefix, default detour")
     zenoh.add_argument(
         "--zenoh-config", type=Path, metavar="FILE", help="a Zenoh JSON5 config file for everything else"
-    )
-    zenoh.add_argument(
-        "--zenoh-low-latency",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="Zenoh's low-latency transport with peers that ask for it too (default: yes; no QoS "
-        "priorities; --no-zenoh-low-latency leaves the transport to the config file)",
     )
     serve.set_defaults(run=_cmd_serve)
     return parser

@@ -66,11 +66,6 @@ class ZenohSettings(BaseModel):
     connect: CommaList = Field(default_factory=list)
     prefix: str = Field("detour", min_length=1, description="key expression prefix of the queryables")
     config_file: Path | None = None
-    low_latency: bool = Field(
-        True,
-        description="Zenoh's low-latency unicast transport (no QoS priorities) with peers that ask "
-        "for it too, as Detour's client does; see service.zenoh_config",
-    )
     threads: int = Field(
         2,
         ge=1,

@@ -14,16 +14,6 @@ The rule (:func:`build_config`), key by key:
   else Detour's default: peer mode, listen ``tcp/127.0.0.1:7447`` (nothing in client mode, which
   cannot listen), connect nowhere. Zenoh's own default listen endpoint, ``tcp/[::]:0``, would
   accept connections on every interface, so it never survives.
-* **Low-latency transport** — with :attr:`~service.settings.ZenohSettings.low_latency` (the
-  default), ``transport/unicast/lowlatency`` is ``true`` and ``transport/unicast/qos/enabled``
-  ``false`` (Zenoh allows the first only without the second), whatever the file says; turned off,
-  the file's values (or Zenoh's defaults) stand. Zenoh's universal transport queues every message
-  in priority lanes and hands it to a transmission task; the low-latency one writes it on the
-  caller's thread. Interleaved round trips of paper-static, one in flight, on this 2-core machine:
-  p50 0.83–0.89 ms against 0.96–1.01 (three runs of 1,000 each). What is given up is QoS
-  priorities, which Detour does not use; messages are still fragmented and delivered in order (a
-  1.6 MB request and a 106 KB fleet answer went through). A peer that does not ask for it (a robot
-  with Zenoh's defaults) is served over the universal transport: both ends must ask.
 * **everything else** — the config file's, else Zenoh's defaults.
 
 Several uvicorn workers start the same app, so they all try to listen on the same endpoint; only
@@ -48,7 +38,6 @@ if TYPE_CHECKING:
     from .settings import ZenohSettings
 
 __all__ = [
-    "LOW_LATENCY_KEYS",
     "SAFETY_KEYS",
     "OpenedSession",
     "build_config",
@@ -65,12 +54,6 @@ SAFETY_KEYS: dict[str, Any] = {
     "scouting/gossip/enabled": False,
 }
 """Applied to every configuration Detour builds, unless a config file sets the key explicitly."""
-
-LOW_LATENCY_KEYS: dict[str, Any] = {
-    "transport/unicast/lowlatency": True,
-    "transport/unicast/qos/enabled": False,
-}
-"""Zenoh's low-latency unicast transport (see the module docstring): on by default, on both ends."""
 
 # "tcp/127.0.0.1:7447", "tcp/[::1]:7447", "udp/host:7447#iface=lo" (metadata after # or ?)
 _ENDPOINT = re.compile(r"(?P<proto>[a-z0-9]+)/(?P<host>\[[^\]]*\]|[^:/\[\]]+):(?P<port>\d+)(?P<rest>[#?].*)?")
@@ -138,9 +121,6 @@ def build_config(
         _put(config, "connect/endpoints", list(settings.connect))
     if mode == "client" and not _endpoints(config, "connect/endpoints", mode):
         raise ValueError("Zenoh client mode needs an endpoint to connect to (--zenoh-connect)")
-    if settings.low_latency:
-        for key, value in LOW_LATENCY_KEYS.items():
-            _put(config, key, value)
     return config
 
 
@@ -150,10 +130,8 @@ def client_config(
     mode: str = "peer",
     listen: Sequence[str] = (),
     credentials: tuple[str, str] | None = None,
-    low_latency: bool = True,
 ) -> zenoh.Config:
-    """A configuration for a robot-side or test session: explicit endpoints only, no scouting, and
-    (``low_latency``) the low-latency transport, which a replica uses only with peers that ask for it.
+    """A configuration for a robot-side or test session: explicit endpoints only, no scouting.
 
     ``credentials`` (user, password) authenticate the session to a replica whose Zenoh config file
     requires Zenoh's user/password authentication (``transport/auth/usrpwd``; see ``docs/zenoh.md``).
@@ -161,9 +139,6 @@ def client_config(
     config = zenoh.Config()
     for key, value in SAFETY_KEYS.items():
         _put(config, key, value)
-    if low_latency:
-        for key, value in LOW_LATENCY_KEYS.items():
-            _put(config, key, value)
     _put(config, "mode", mode)
     _put(config, "listen/endpoints", list(listen))
     _put(config, "connect/endpoints", list(connect))
@@ -182,7 +157,6 @@ def describe(config: zenoh.Config) -> dict[str, Any]:
         "connect": _endpoints(config, "connect/endpoints", mode),
         "multicast_scouting": _get(config, "scouting/multicast/enabled"),
         "gossip": _get(config, "scouting/gossip/enabled"),
-        "low_latency": _get(config, "transport/unicast/lowlatency"),
     }
 
 

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import zenoh
 from fastapi.testclient import TestClient
 
 from service import cli, core
@@ -21,7 +20,7 @@ from service.errors import Overloaded, error_outcome
 from service.replicas import owner_of, rendezvous_order
 from service.settings import Settings, ZenohSettings
 from service.zenoh_adapter import BUSY_MESSAGE, answer, refusal
-from service.zenoh_config import build_config, client_config, describe, ephemeral_endpoint
+from service.zenoh_config import build_config, describe, ephemeral_endpoint
 from service.zenoh_keys import Keys
 from tests.layering import imported_packages
 from tests.scenarios import load_document
@@ -197,7 +196,6 @@ def test_the_default_configuration_stays_on_loopback_and_announces_nothing() -> 
         "connect": [],
         "multicast_scouting": False,
         "gossip": False,
-        "low_latency": True,
     }
     assert all(e.startswith(LOOPBACK_PREFIXES) for e in network["listen"] + network["connect"])
 
@@ -234,37 +232,6 @@ def test_a_config_file_sets_the_rest_and_the_safety_keys_stay(tmp_path: Path) ->
     assert json.loads(config.get_json("transport/unicast/max_sessions")) == 50
     given = build_config(ZenohSettings(config_file=quiet, listen=["tcp/127.0.0.1:17448"]))
     assert describe(given)["listen"] == ["tcp/127.0.0.1:17448"]  # a given value wins over the file
-
-
-def test_the_low_latency_transport_is_on_unless_turned_off_then_the_file_decides(tmp_path: Path) -> None:
-    def transport(config: zenoh.Config) -> tuple[bool, bool]:
-        return (
-            json.loads(config.get_json("transport/unicast/lowlatency")),
-            json.loads(config.get_json("transport/unicast/qos/enabled")),
-        )
-
-    assert transport(build_config(ZenohSettings())) == (True, False)  # Zenoh allows it only without QoS
-    assert transport(build_config(ZenohSettings(low_latency=False))) == (False, True)  # Zenoh's defaults
-    prioritised = tmp_path / "qos.json5"
-    prioritised.write_text("{ transport: { unicast: { qos: { enabled: true } } } }\n")
-    assert transport(build_config(ZenohSettings(config_file=prioritised, low_latency=False))) == (False, True)
-    assert transport(build_config(ZenohSettings(config_file=prioritised))) == (
-        True,
-        False,
-    )  # the setting wins
-    assert transport(client_config(["tcp/127.0.0.1:7447"])) == (True, False)
-    assert transport(client_config(["tcp/127.0.0.1:7447"], low_latency=False)) == (False, True)
-
-
-def test_the_low_latency_flag_of_detour_serve(monkeypatch: pytest.MonkeyPatch) -> None:
-    import uvicorn
-
-    monkeypatch.setattr(uvicorn, "run", lambda *args, **kwargs: None)
-    monkeypatch.delenv("DETOUR_ZENOH__LOW_LATENCY", raising=False)
-    assert cli.main(["serve", "--no-zenoh-low-latency"]) == 0
-    assert Settings().zenoh.low_latency is False
-    assert cli.main(["serve", "--zenoh-low-latency"]) == 0
-    assert Settings().zenoh.low_latency is True
 
 
 def test_ephemeral_endpoints() -> None:

@@ -450,29 +450,8 @@ def test_the_effective_configuration_of_a_running_replica() -> None:
             "connect": [],
             "multicast_scouting": False,
             "gossip": False,
-            "low_latency": True,
         }
         assert not adapter.shared_listen
-
-
-@pytest.mark.parametrize("low_latency", [True, False], ids=["low-latency peer", "peer with zenohs defaults"])
-@pytest.mark.parametrize(
-    "replica_low_latency", [True, False], ids=["low-latency replica", "universal replica"]
-)
-def test_every_pairing_of_transports_is_answered(low_latency: bool, replica_low_latency: bool) -> None:
-    """Both ends must ask for the low-latency transport; where one does not, the universal one
-    carries the query: a robot with Zenoh's defaults is answered as before. A large answer and a
-    large request (fragmented) go through either way."""
-    big = {**SMALL, "description": "x" * 9_000, "request_id": "big"}
-    with (
-        replica(low_latency=replica_low_latency) as (_, listen),
-        peer(listen, low_latency=low_latency) as session,
-    ):
-        assert get_one(session, KEYS.plan, json.dumps(SMALL).encode()).ok
-        reply = get_one(session, KEYS.plan, json.dumps(big).encode())
-        assert reply.ok and reply.document["request_id"] == "big"
-        fleet = get_one(session, KEYS.fleet_plan, json.dumps(load_document("fleet-scale-100-25")).encode())
-        assert fleet.ok and len(json.dumps(fleet.document)) > 65_536  # beyond one batch: fragmented
 
 
 def test_a_second_replica_on_a_taken_endpoint_joins_the_first() -> None:

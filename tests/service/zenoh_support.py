@@ -47,9 +47,9 @@ def replica(*, connect: tuple[str, ...] = (), **fields: Any) -> Iterator[tuple[Z
 
 
 @contextmanager
-def peer(*endpoints: str, mode: str = "peer", low_latency: bool = True) -> Iterator[zenoh.Session]:
+def peer(*endpoints: str, mode: str = "peer") -> Iterator[zenoh.Session]:
     """A Zenoh session connected to ``endpoints`` only (listening nowhere), closed afterwards."""
-    session = zenoh.open(client_config(list(endpoints), mode=mode, low_latency=low_latency))
+    session = zenoh.open(client_config(list(endpoints), mode=mode))
     try:
         yield session
     finally:
