@@ -6,6 +6,7 @@
 // the paper's 10-robot fleet spent about a millisecond (6 %) in this loop as Python floats.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <utility>

@@ -287,6 +287,17 @@ def test_mixed_sizes_keep_the_larger_clearance() -> None:
     assert report.min_separation >= -1e-6  # measured against 0.1 + 0.4 + 0.5
 
 
+def test_the_kernels_simplification_keeps_the_ends_and_refuses_other_shapes() -> None:
+    from planner import _kernel
+
+    w = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [3.0, 0.0, 3.0]])
+    assert _kernel.simplify_timed(w, 0.01).tolist() == [True, False, True, True]  # (1, 1) on the chord
+    assert _kernel.simplify_timed(w, 0.0).all() and _kernel.simplify_timed(w[:2], 1.0).all()
+    assert _kernel.simplify_timed(np.zeros((0, 3)), 1.0).tolist() == []
+    with pytest.raises(ValueError):
+        _kernel.simplify_timed(np.zeros((3, 2)), 1.0)
+
+
 @settings(max_examples=40, deadline=None)
 @given(
     st.lists(st.tuples(st.floats(0, 10), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=12),
