@@ -29,6 +29,15 @@ nanobind_add_module(_kernel NB_STATIC NOMINSIZE
 # to the library call, which stops loops from vectorising; -fvect-cost-model=cheap: the default
 # model vectorises only loops of a known trip count. Neither changes a floating-point result.
 target_compile_options(_kernel PRIVATE -O3 -fno-math-errno -fvect-cost-model=cheap -Wall -Wextra)
+# -DDETOUR_SANITIZE=ON (scripts/kernel-sanitizers): AddressSanitizer and UndefinedBehaviorSanitizer,
+# every finding fatal, for running the test suite against an instrumented kernel. Never for a
+# release: the Python process must preload libasan.
+option(DETOUR_SANITIZE "build the kernel with ASan and UBSan" OFF)
+if(DETOUR_SANITIZE)
+  target_compile_options(_kernel PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all
+                                         -fno-omit-frame-pointer -g)
+  target_link_options(_kernel PRIVATE -fsanitize=address,undefined)
+endif()
 install(TARGETS _kernel LIBRARY DESTINATION planner)
 
 # The bundled scenario files, for /docs examples and the viewer's list in an installed wheel (and so
