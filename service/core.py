@@ -54,6 +54,7 @@ __all__ = [
     "handle_plan_payload",
     "read_plan",
     "plans_inline",
+    "plan_here_or_read",
     "handle_plan_bytes",
     "handle_batch",
     "handle_batch_bytes",
@@ -361,6 +362,19 @@ def plans_inline(request: PlanRequest, settings: Settings) -> bool:
         if isinstance(obstacle.shape, PolygonIn):
             points += len(obstacle.shape.points)
     return points <= 16 * limit
+
+
+def plan_here_or_read(
+    payload: bytes, *, settings: Settings, observer: PlanObserver | None = None
+) -> Outcome | PlanRequest:
+    """What the thread that received ``payload`` does with it, the same on every transport: the
+    outcome of a body that is no valid request, or of a small one (:func:`plans_inline`) planned
+    right here; else the validated request, for the caller to hand to a planning thread (read
+    once, never again)."""
+    request = read_plan(payload, settings=settings)
+    if isinstance(request, Outcome) or not plans_inline(request, settings):
+        return request
+    return handle_plan(request, settings=settings, observer=observer)
 
 
 def handle_plan_payload(

@@ -123,14 +123,13 @@ async def plan_endpoint(request: Request) -> Response:
     # (ServiceMiddleware), so awaiting it here does not wait on a client.
     state = service_state(request)
     settings = state.settings
-    body = core.read_plan(await request.body(), settings=settings)
-    if isinstance(body, core.Outcome):
-        outcome = body
-    elif core.plans_inline(body, settings):  # a small plan: cheaper than the hop to a thread
-        outcome = core.handle_plan(body, settings=settings, observer=state.metrics)
+    # A small plan is planned here, on the event loop: cheaper than the hop to a thread.
+    got = core.plan_here_or_read(await request.body(), settings=settings, observer=state.metrics)
+    if isinstance(got, core.Outcome):
+        outcome = got
     else:
         outcome = await anyio.to_thread.run_sync(
-            functools.partial(core.handle_plan, body, settings=settings, observer=state.metrics)
+            functools.partial(core.handle_plan, got, settings=settings, observer=state.metrics)
         )
     compute = outcome.document.get("compute_ms")
     if compute is not None:

@@ -353,16 +353,12 @@ class ZenohAdapter:
             self._submit(job)
             return
         try:
-            request = core.read_plan(job.payload, settings=self.settings)
-            if isinstance(request, core.Outcome):
-                outcome = request
-            elif core.plans_inline(request, self.settings):
-                outcome = core.handle_plan(request, settings=self.settings, observer=self.metrics)
-            else:
-                job.request = request
+            got = core.plan_here_or_read(job.payload, settings=self.settings, observer=self.metrics)
+            if not isinstance(got, core.Outcome):
+                job.request = got
                 self._submit(job)
                 return
-            result = _answer_of(outcome)
+            result = _answer_of(got)
         except Exception as exc:  # a bug: logged by error_outcome and answered, as on a planning thread
             status, document = error_outcome(exc)
             result = Answer(ok=False, body=core.dump_document(document), status=status)

@@ -321,6 +321,17 @@ def test_small_static_visibility_requests_plan_inline_and_nothing_else() -> None
     assert not core.plans_inline(PlanRequest.model_validate(_polygon(600)), settings)  # 1 obstacle
 
 
+def test_the_receiving_thread_answers_bad_and_small_bodies_and_hands_on_the_rest() -> None:
+    """What HTTP's event loop and Zenoh's callback do with a body (plan_here_or_read)."""
+    settings = Settings()
+    bad = core.plan_here_or_read(b"{", settings=settings)
+    assert isinstance(bad, core.Outcome) and bad.status == 422  # HTTP's answer to malformed JSON
+    small = core.plan_here_or_read(json.dumps(SMALL).encode(), settings=settings)
+    assert isinstance(small, core.Outcome) and small.status == 200 and small.document["status"] == "ok"
+    big = core.plan_here_or_read(json.dumps(load_document("scale-100")).encode(), settings=settings)
+    assert isinstance(big, PlanRequest) and len(big.obstacles) == 100  # read once, to plan elsewhere
+
+
 def test_read_plan_gives_the_request_or_the_answer_to_a_body_that_is_none() -> None:
     request = core.read_plan(json.dumps(SMALL).encode(), settings=Settings())
     assert isinstance(request, PlanRequest) and request.goal == (4.0, 0.0)
