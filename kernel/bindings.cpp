@@ -154,11 +154,11 @@ NB_MODULE(_kernel, m) {
         "simplify_timed",
         [](const Rows3& rows, double tol) {
             if (rows.shape(0) > 0 && rows.shape(1) != 3) throw std::invalid_argument("expected an (n, 3) array");
-            std::vector<uint8_t> keep = detour::simplify_timed(rows.data(), rows.shape(0), tol);
-            auto* out = new bool[keep.size()];
-            for (size_t k = 0; k < keep.size(); ++k) out[k] = keep[k] != 0;
-            nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
-            return nb::ndarray<nb::numpy, bool, nb::ndim<1>>(out, {keep.size()}, owner);
+            size_t n = rows.shape(0);
+            auto* keep = new bool[n];
+            detour::simplify_timed(rows.data(), n, tol, keep);
+            nb::capsule owner(keep, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
+            return nb::ndarray<nb::numpy, bool, nb::ndim<1>>(keep, {n}, owner);
         },
         "rows"_a, "tol"_a,
         "Mask of the rows (x, y, t; times increasing) a timed polyline keeps within tol at every instant.");

@@ -8,25 +8,22 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
+#include <cstddef>
 #include <utility>
 #include <vector>
 
 namespace detour {
 
-// Which of the rows (x, y, t; times strictly increasing) to keep: the first and the last, and
-// recursively the first row of the largest deviation from the chord between two kept rows while
-// that deviation exceeds `tol`. A row's deviation is measured against where the chord is *at its
+// Which of the n rows (x, y, t; times strictly increasing) to keep, into keep[0, n): the first
+// and the last, and recursively the first row of the largest deviation from the chord between two
+// kept rows while that deviation exceeds `tol` (every row with two or fewer, or no tolerance). A row's deviation is measured against where the chord is *at its
 // time*, so the kept rows stay within `tol` of the polyline at every instant: the difference of
 // two motions linear between the union of their times is largest at one of those times.
-inline std::vector<uint8_t> simplify_timed(const double* rows, size_t n, double tol) {
-    std::vector<uint8_t> keep(n, 0);
-    if (n == 0) return keep;
-    keep[0] = keep[n - 1] = 1;
-    if (n <= 2 || !(tol > 0)) {
-        std::fill(keep.begin(), keep.end(), 1);
-        return keep;
-    }
+inline void simplify_timed(const double* rows, size_t n, double tol, bool* keep) {
+    bool all = n <= 2 || !(tol > 0);
+    std::fill(keep, keep + n, all);
+    if (all) return;
+    keep[0] = keep[n - 1] = true;
     auto x = [&](size_t k) { return rows[3 * k]; };
     auto y = [&](size_t k) { return rows[3 * k + 1]; };
     auto t = [&](size_t k) { return rows[3 * k + 2]; };
@@ -45,12 +42,11 @@ inline std::vector<uint8_t> simplify_timed(const double* rows, size_t n, double 
             if (dev > worst) worst = dev, m = k;
         }
         if (worst > tol) {
-            keep[m] = 1;
+            keep[m] = true;
             stack.push_back({i, m});
             stack.push_back({m, j});
         }
     }
-    return keep;
 }
 
 }  // namespace detour
